@@ -1,0 +1,69 @@
+"""The exception hierarchy. The CLI maps these to exit codes in one place.
+
+- ``RequestError``: the input is invalid (exit 2). Carries every problem found, each with
+  file, 1-based line and column, the field path and a message saying what to write instead.
+- ``InfeasibleError``: a valid request that cannot be planned (exit 1). Names the observation,
+  mechanism, quantity, value and limit where these apply, and says what would work.
+- ``MotionError``: a motion-profile problem (inadmissible boundary state, duration not
+  reachable, bad limits); a subclass of ``InfeasibleError`` so a planner that lets it escape
+  still exits 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class FastplanError(Exception):
+    """Base class of every error fastplan raises on purpose."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem in an input file; ``line`` and ``column`` are 1-based (0 when unknown)."""
+
+    file: str
+    line: int
+    column: int
+    field: str
+    message: str
+
+    def format(self) -> str:
+        where = f"{self.file}:{self.line}:{self.column}" if self.line else f"{self.file}"
+        field = f" {self.field}:" if self.field else ""
+        return f"error: {where}:{field} {self.message}"
+
+
+class RequestError(FastplanError):
+    """Invalid request or configuration: one or more :class:`Problem` s (exit code 2)."""
+
+    def __init__(self, problems: list[Problem]):
+        self.problems = list(problems)
+        super().__init__("\n".join(p.format() for p in self.problems))
+
+
+class UsageError(FastplanError):
+    """A usage problem outside any input file (exit code 2)."""
+
+
+class InfeasibleError(FastplanError):
+    """A valid request that cannot be planned (exit code 1)."""
+
+    def __init__(self, message: str, *, observation: str | None = None,
+                 mechanism: str | None = None, quantity: str | None = None,
+                 value: float | None = None, limit: float | None = None):
+        self.observation = observation
+        self.mechanism = mechanism
+        self.quantity = quantity
+        self.value = value
+        self.limit = limit
+        super().__init__(message)
+
+
+class MotionError(InfeasibleError):
+    """A motion profile cannot be planned as asked (names axis, quantity, value, limit)."""
+
+    def __init__(self, message: str, *, axis: str | None = None, quantity: str | None = None,
+                 value: float | None = None, limit: float | None = None):
+        self.axis = axis
+        super().__init__(message, mechanism=axis, quantity=quantity, value=value, limit=limit)
