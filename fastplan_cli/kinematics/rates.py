@@ -1,0 +1,42 @@
+"""Time derivatives of quantities derived from a trajectory, exact to third order.
+
+A mechanism's setpoint g(p(t)) is a smooth function of the feed position. Given the feed's
+exact state (p, v, a, j) at a sample, ``g`` along the local cubic Taylor polynomial
+``q(tau) = p + tau v + tau^2 a/2 + tau^3 j/6`` has the same first three derivatives at
+``tau = 0`` as ``g`` along the true path. ``g(q(tau))`` is analytic in ``tau``, so central
+differences over a step ``h`` of about a second are accurate to far below the setpoints'
+resolution, and the stencil never straddles a phase boundary of the profile, because ``q`` is
+one polynomial. This replaces hand-derived Jacobians and Hessians of every chain quantity.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+# Central-difference weights on tau = -3h..3h: first and second derivatives O(h^6),
+# third O(h^4).
+_K = np.arange(-3, 4, dtype=float)
+_W1 = np.array([-1 / 60, 3 / 20, -3 / 4, 0.0, 3 / 4, -3 / 20, 1 / 60])
+_W2 = np.array([1 / 90, -3 / 20, 3 / 2, -49 / 18, 3 / 2, -3 / 20, 1 / 90])
+_W3 = np.array([1 / 8, -1.0, 13 / 8, 0.0, -13 / 8, 1.0, -1 / 8])
+
+
+def taylor_derivatives(g: Callable[[np.ndarray], np.ndarray], p: np.ndarray, v: np.ndarray,
+                       a: np.ndarray, j: np.ndarray, h: float = 1.0):
+    """Value and first three time derivatives of ``g`` along a trajectory.
+
+    ``p, v, a, j``: (N, 3) position (m) and its derivatives at the samples. ``g`` maps (M, 3)
+    positions to an (M, ...) array and must be smooth near the path. ``h`` is the stencil step
+    in seconds. Returns ``(g0, g1, g2, g3)``, each of g's shape.
+    """
+    n = p.shape[0]
+    tau = (_K * h)[:, None, None]
+    q = p[None] + tau * v[None] + tau**2 / 2 * a[None] + tau**3 / 6 * j[None]
+    vals = np.asarray(g(q.reshape(-1, 3)))
+    vals = vals.reshape((7, n) + vals.shape[1:])
+    g1 = np.tensordot(_W1, vals, axes=(0, 0)) / h
+    g2 = np.tensordot(_W2, vals, axes=(0, 0)) / h**2
+    g3 = np.tensordot(_W3, vals, axes=(0, 0)) / h**3
+    return vals[3], g1, g2, g3
