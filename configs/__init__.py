@@ -1,0 +1,1 @@
+"""Bundled configurations and example requests (package data; see pyproject.toml)."""

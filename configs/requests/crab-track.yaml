@@ -1,0 +1,11 @@
+# Track the Crab pulsar for 20 minutes, starting from the park position.
+version: 1
+config: fast
+rate: 10 Hz
+atmosphere: {pressure: 887 hPa, temperature: 15 degC, humidity: 0.8}
+observations:
+  - name: crab
+    mode: track
+    target: {ra: "05h34m31.94s", dec: "+22d00m52.2s"}
+    start: 2026-12-13T16:00:00Z
+    duration: 20 min

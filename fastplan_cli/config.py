@@ -1,0 +1,264 @@
+"""The telescope configuration: every number the planner uses, resolved once into SI.
+
+A configuration is a YAML file (``configs/fast.yaml`` is the bundled default, shipped in the
+wheel as ``fastplan_cli.configs``). ``load_config`` parses it with the same schema machinery as
+requests (file, line, column and field in every error) into a frozen :class:`Config`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.resources
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import schema as S
+from .errors import Problem, RequestError
+from .kinematics.chain import Geometry
+from .loader import load_nodes
+
+BUNDLED = ("fast",)
+
+
+@dataclass(frozen=True)
+class AxisLimits:
+    """Limits of one axis or vector magnitude: speed, acceleration, jerk (SI; rad for angles)."""
+
+    speed: float
+    acceleration: float
+    jerk: float
+
+    def as_dict(self) -> dict:
+        return {"speed": self.speed, "acceleration": self.acceleration, "jerk": self.jerk}
+
+
+@dataclass(frozen=True)
+class MechanismLimits:
+    """A rotary mechanism: position range (|angle| <= range, rad) and its rate limits."""
+
+    range: float
+    limits: AxisLimits
+
+    def as_dict(self) -> dict:
+        return {"range": self.range, **self.limits.as_dict()}
+
+
+@dataclass(frozen=True)
+class Atmosphere:
+    pressure_hpa: float
+    temperature_c: float
+    humidity: float
+
+
+@dataclass(frozen=True)
+class Config:
+    name: str
+    longitude: float            # rad, east positive
+    latitude: float             # rad
+    height: float               # m above WGS84
+    reflector_radius: float     # m
+    focal_surface_radius: float  # m
+    max_zenith_angle: float     # rad
+    geometry: Geometry
+    cabin_mass: float           # kg
+    cabin_com: np.ndarray       # (3,) cabin frame, m
+    cable_linear_density: float  # kg/m
+    cable_ea: float             # N
+    tension_min: float          # N
+    tension_max: float          # N
+    pose_rule: str
+    cabin: MechanismLimits      # range = max tilt
+    ab_rotator: MechanismLimits
+    multibeam: MechanismLimits
+    feed_limits: dict           # segment kind -> AxisLimits
+    rate_hz_text: str           # default rate as written, e.g. "10 Hz"
+    period_ns: int
+    atmosphere: Atmosphere
+    wavelength: float           # m
+    park: np.ndarray            # (3,) m
+    max_samples: int
+    source: str                 # where it came from (bundled name or path)
+    raw: bytes                  # the file's bytes
+
+    def to_json(self) -> dict:
+        """The resolved configuration in SI, as attached to every plan (``config.json``)."""
+        g = self.geometry
+        return {
+            "name": self.name,
+            "site": {"longitude": self.longitude, "latitude": self.latitude,
+                     "height": self.height},
+            "reflector_radius": self.reflector_radius,
+            "focal_surface_radius": self.focal_surface_radius,
+            "max_zenith_angle": self.max_zenith_angle,
+            "towers": g.towers.tolist(), "anchors": g.anchors.tolist(),
+            "ab_offset": g.ab_offset.tolist(), "feed_offset": g.feed_offset.tolist(),
+            "ab_alpha": g.ab_alpha,
+            "cabin_mass": self.cabin_mass, "cabin_com": self.cabin_com.tolist(),
+            "cable_linear_density": self.cable_linear_density, "cable_ea": self.cable_ea,
+            "tension_min": self.tension_min, "tension_max": self.tension_max,
+            "pose_distribution": {"rule": self.pose_rule, "fraction": g.cabin_fraction},
+            "limits": {
+                "feed": {k: v.as_dict() for k, v in self.feed_limits.items()},
+                "cabin": {"max_tilt": self.cabin.range, **self.cabin.limits.as_dict()},
+                "ab_rotator": self.ab_rotator.as_dict(),
+                "multibeam": self.multibeam.as_dict(),
+            },
+            "period_ns": self.period_ns,
+            "atmosphere": {"pressure_hpa": self.atmosphere.pressure_hpa,
+                           "temperature_c": self.atmosphere.temperature_c,
+                           "humidity": self.atmosphere.humidity},
+            "wavelength": self.wavelength,
+            "park": self.park.tolist(),
+            "max_samples": self.max_samples,
+            "frames": "site: origin sphere centre, x east, y north, z up; control_point = "
+                      "cabin_center + R_C ab_offset; feed = control_point + R_C R_AB feed_offset;"
+                      " R_C = Rz(phi_C) Ry(theta_C) Rz(-phi_C); R_AB = Rz(alpha) Ry(theta_a) "
+                      "Rx(theta_b) Rz(-alpha); cable i from cabin_center + R_C anchors[i] to "
+                      "towers[i]",
+        }
+
+    def json_bytes(self) -> bytes:
+        return json.dumps(self.to_json(), sort_keys=True, separators=(",", ":")).encode()
+
+    def sha256(self) -> str:
+        return hashlib.sha256(self.json_bytes()).hexdigest()
+
+
+def _axis(description=""):
+    return S.Map({"speed": S.Quantity("speed", positive=True),
+                  "acceleration": S.Quantity("acceleration", positive=True),
+                  "jerk": S.Quantity("jerk", positive=True)},
+                 required=("speed", "acceleration", "jerk"), description=description)
+
+
+def _mech(with_range: str):
+    return S.Map({with_range: S.Quantity("angle", positive=True),
+                  "rate": S.Quantity("angular_rate", positive=True),
+                  "acceleration": S.Quantity("angular_acceleration", positive=True),
+                  "jerk": S.Quantity("angular_jerk", positive=True)},
+                 required=(with_range, "rate", "acceleration", "jerk"))
+
+
+_ATMOSPHERE = S.Map({"pressure": S.Quantity("pressure_hpa", nonnegative=True, maximum=1100.0),
+                     "temperature": S.Quantity("temperature_c", minimum=-50.0, maximum=60.0),
+                     "humidity": S.Number(minimum=0.0, maximum=1.0)},
+                    required=("pressure", "temperature", "humidity"))
+
+SEGMENT_LIMIT_KINDS = ("observe", "start", "termination", "transition", "switch")
+
+_ab = _mech("range")
+_ab.fields = {"alpha": S.Quantity("angle"), **_ab.fields}
+
+CONFIG_SPEC = S.Map({
+    "version": S.Number(integer=True, minimum=1, maximum=1),
+    "name": S.String(pattern=r"[A-Za-z0-9._-]{1,64}", hint="use letters, digits, . _ -"),
+    "site": S.Map({"longitude": S.Quantity("angle"), "latitude": S.Quantity("angle"),
+                   "height": S.Quantity("length")}, required=("longitude", "latitude", "height")),
+    "reflector": S.Map({"radius": S.Quantity("length", positive=True),
+                        "focal_surface_radius": S.Quantity("length", positive=True),
+                        "max_zenith_angle": S.Quantity("angle", positive=True,
+                                                       maximum=math.radians(60))},
+                       required=("radius", "focal_surface_radius", "max_zenith_angle")),
+    "cable_robot": S.Map({
+        "towers_m": S.Matrix(6, 3), "anchors_m": S.Matrix(6, 3),
+        "ab_offset_m": S.Vector(3), "feed_offset_m": S.Vector(3),
+        "cabin_mass": S.Quantity("mass", positive=True), "cabin_com_m": S.Vector(3),
+        "cable_linear_density": S.Quantity("linear_density", positive=True),
+        "cable_ea": S.Quantity("force", positive=True),
+        "tension_min": S.Quantity("force", nonnegative=True),
+        "tension_max": S.Quantity("force", positive=True)},
+        required=("towers_m", "anchors_m", "ab_offset_m", "feed_offset_m", "cabin_mass",
+                  "cabin_com_m", "cable_linear_density", "cable_ea", "tension_min",
+                  "tension_max")),
+    "pose_distribution": S.Map({"rule": S.Enum(("fraction",)),
+                                "fraction": S.Number(minimum=0.0, maximum=1.0)},
+                               required=("rule", "fraction")),
+    "cabin": _mech("max_tilt"),
+    "ab_rotator": S.Map(_ab.fields, required=("alpha",) + _ab.required),
+    "multibeam": _mech("range"),
+    "feed_limits": S.Map({k: _axis() for k in SEGMENT_LIMIT_KINDS},
+                         required=SEGMENT_LIMIT_KINDS),
+    "defaults": S.Map({"rate": S.Quantity("frequency", positive=True, maximum=1000.0),
+                       "atmosphere": _ATMOSPHERE,
+                       "wavelength": S.Quantity("length", positive=True)},
+                      required=("rate", "atmosphere", "wavelength")),
+    "park_m": S.Vector(3),
+    "resources": S.Map({"max_samples": S.Number(integer=True, minimum=1)},
+                       required=("max_samples",)),
+}, required=("version", "name", "site", "reflector", "cable_robot", "pose_distribution",
+             "cabin", "ab_rotator", "multibeam", "feed_limits", "defaults", "park_m",
+             "resources"))
+
+
+def _limits(d) -> AxisLimits:
+    return AxisLimits(d["speed"].si, d["acceleration"].si, d["jerk"].si)
+
+
+def _mech_limits(d, key) -> MechanismLimits:
+    return MechanismLimits(d[key].si, AxisLimits(d["rate"].si, d["acceleration"].si,
+                                                 d["jerk"].si))
+
+
+def config_from_bytes(data: bytes, file: str, source: str) -> Config:
+    from .units import UnitError, period_ns
+    node = load_nodes(data, file)
+    v, problems = S.run(CONFIG_SPEC, node, file)
+    if problems:
+        raise RequestError(problems)
+    cr = v["cable_robot"]
+    try:
+        period = period_ns(v["defaults"]["rate"])
+    except UnitError as exc:
+        raise RequestError([Problem(file, 0, 0, "defaults.rate", str(exc))]) from None
+    geometry = Geometry(
+        towers=np.array(cr["towers_m"], dtype=float), anchors=np.array(cr["anchors_m"], float),
+        ab_offset=np.array(cr["ab_offset_m"], float),
+        feed_offset=np.array(cr["feed_offset_m"], float),
+        ab_alpha=v["ab_rotator"]["alpha"].si,
+        cabin_fraction=float(v["pose_distribution"]["fraction"]))
+    atm = v["defaults"]["atmosphere"]
+    rate = v["defaults"]["rate"]
+    return Config(
+        name=v["name"], longitude=v["site"]["longitude"].si, latitude=v["site"]["latitude"].si,
+        height=v["site"]["height"].si, reflector_radius=v["reflector"]["radius"].si,
+        focal_surface_radius=v["reflector"]["focal_surface_radius"].si,
+        max_zenith_angle=v["reflector"]["max_zenith_angle"].si, geometry=geometry,
+        cabin_mass=cr["cabin_mass"].si, cabin_com=np.array(cr["cabin_com_m"], float),
+        cable_linear_density=cr["cable_linear_density"].si, cable_ea=cr["cable_ea"].si,
+        tension_min=cr["tension_min"].si, tension_max=cr["tension_max"].si,
+        pose_rule=v["pose_distribution"]["rule"],
+        cabin=_mech_limits(v["cabin"], "max_tilt"),
+        ab_rotator=_mech_limits(v["ab_rotator"], "range"),
+        multibeam=_mech_limits(v["multibeam"], "range"),
+        feed_limits={k: _limits(v["feed_limits"][k]) for k in SEGMENT_LIMIT_KINDS},
+        rate_hz_text=f"{float(rate.number):g} {rate.unit}", period_ns=period,
+        atmosphere=Atmosphere(atm["pressure"].si, atm["temperature"].si,
+                              float(atm["humidity"])),
+        wavelength=v["defaults"]["wavelength"].si,
+        park=np.array(v["park_m"], dtype=float), max_samples=int(v["resources"]["max_samples"]),
+        source=source, raw=data)
+
+
+def bundled_config_bytes(name: str) -> bytes:
+    return importlib.resources.files("fastplan_cli.configs").joinpath(f"{name}.yaml").read_bytes()
+
+
+def load_config(ref: str, base_dir: Path | None = None) -> Config:
+    """A bundled config by name (``fast``) or a path (relative to ``base_dir``, the request's
+    directory, when given)."""
+    if ref in BUNDLED:
+        return config_from_bytes(bundled_config_bytes(ref), f"<bundled {ref}.yaml>", ref)
+    path = Path(ref)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise RequestError([Problem(str(path), 0, 0, "", f"cannot read config: "
+                                    f"{exc.strerror}; name a bundled config "
+                                    f"({', '.join(BUNDLED)}) or an existing file")]) from None
+    return config_from_bytes(data, str(path), str(path))

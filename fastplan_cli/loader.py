@@ -1,0 +1,68 @@
+"""Reading YAML files safely into PyYAML's node tree, keeping raw text and 1-based positions.
+
+This is one of the three edges that touch files (with the MCAP writer and the CLI). A request
+file is data only: it is composed with PyYAML's *safe* loader into nodes (no object
+construction, no tags beyond the standard ones), anchors and aliases are refused (so no alias
+bomb can expand), duplicate keys are errors, and the size is capped.
+"""
+
+from __future__ import annotations
+
+import yaml
+
+from .errors import Problem, RequestError
+
+MAX_FILE_BYTES = 1 << 20
+
+
+def _mark(file: str, mark, field: str, message: str) -> Problem:
+    line = mark.line + 1 if mark is not None else 0
+    col = mark.column + 1 if mark is not None else 0
+    return Problem(file, line, col, field, message)
+
+
+def load_nodes(data: bytes, file: str) -> yaml.Node:
+    """Decode and compose ``data``; raises :class:`RequestError` with one problem per issue."""
+    if len(data) > MAX_FILE_BYTES:
+        raise RequestError([Problem(file, 0, 0, "", f"file is {len(data)} bytes, over the "
+                                    f"{MAX_FILE_BYTES} byte limit for a request; split it")])
+    if b"\x00" in data:
+        raise RequestError([Problem(file, 0, 0, "", "file is binary (contains NUL bytes), "
+                                    "not a YAML request")])
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise RequestError([Problem(file, line, col, "", "file is not UTF-8 text; save it as "
+                                    "UTF-8")]) from None
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    problems: list[Problem] = []
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, yaml.AliasEvent):
+                problems.append(_mark(file, event.start_mark, "", f"YAML alias *{event.anchor} "
+                                      "is not allowed in a request; write the values out"))
+            elif getattr(event, "anchor", None):
+                problems.append(_mark(file, event.start_mark, "", f"YAML anchor &{event.anchor}"
+                                      " is not allowed in a request; write the values out"))
+            elif (isinstance(event, (yaml.ScalarEvent, yaml.MappingStartEvent,
+                                     yaml.SequenceStartEvent))
+                  and event.tag is not None and event.tag not in ("!", "?")
+                  and not event.tag.startswith("tag:yaml.org,2002:")):
+                problems.append(_mark(file, event.start_mark, "", f"YAML tag {event.tag} is not "
+                                      "allowed in a request; remove it"))
+        if problems:
+            raise RequestError(problems)
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        what = exc.problem or str(exc)
+        raise RequestError([_mark(file, mark, "", f"YAML syntax error: {what}")]) from None
+    except yaml.YAMLError as exc:
+        raise RequestError([Problem(file, 0, 0, "", f"YAML error: {exc}")]) from None
+    if node is None:
+        raise RequestError([Problem(file, 1, 1, "", "file is empty; a request starts with "
+                                    "'version: 1' and lists 'observations:'")])
+    return node

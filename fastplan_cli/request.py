@@ -1,0 +1,234 @@
+"""Observation requests, format version 1 (docs/request-format.md).
+
+A request is parsed from PyYAML's node tree (never ``safe_load``): each scalar keeps its raw
+text, so ``05:34:31.94`` is a right ascension rather than YAML 1.1's base-60 float, and every
+problem is reported with its 1-based line and column and field path, all of them at once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import schema as S
+from .config import _ATMOSPHERE, Atmosphere
+from .errors import Problem, RequestError
+from .loader import load_nodes
+from .units import period_ns
+
+NAME_PATTERN = r"[A-Za-z0-9._-]{1,64}"
+MAX_OBSERVATIONS = 1000
+
+
+@dataclass(frozen=True)
+class Where:
+    """Position of a node in the request file, for error messages about valid-looking values."""
+
+    file: str
+    line: int
+    column: int
+    field: str
+
+    def problem(self, message: str) -> Problem:
+        return Problem(self.file, self.line, self.column, self.field, message)
+
+
+@dataclass(frozen=True)
+class Target:
+    """ICRS coordinates (rad) with optional proper motion etc. (see astrometry.Target)."""
+
+    ra: float
+    dec: float
+
+
+@dataclass(frozen=True)
+class Observation:
+    name: str
+    mode: str                      # track | park
+    start_ns: int | None           # start of useful data (park: optional departure time)
+    duration_s: float | None
+    target: Target | None
+    rotation: float | None         # multibeam position angle on the sky, rad
+    where: Where
+
+    @property
+    def end_ns(self) -> int | None:
+        if self.start_ns is None or self.duration_s is None:
+            return None
+        return self.start_ns + round(self.duration_s * 1e9)
+
+
+@dataclass(frozen=True)
+class StartFrom:
+    kind: str                      # park | xyz | azza | plan
+    xyz: tuple[float, float, float] | None = None
+    az: float | None = None
+    za: float | None = None
+    plan: str | None = None
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Request:
+    file: str
+    raw: bytes
+    config: str
+    config_where: Where | None
+    rate_text: str | None
+    period_ns: int | None
+    dut1_s: float | None
+    polar_motion: tuple[float, float] | None    # (xp, yp) rad
+    atmosphere: Atmosphere | None | str          # None: not given; "none": no refraction
+    start_from: StartFrom
+    observations: tuple[Observation, ...] = field(default_factory=tuple)
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.raw).hexdigest()
+
+
+def _where(ctx: S.Ctx, node, path: str) -> Where:
+    return Where(ctx.file, node.start_mark.line + 1, node.start_mark.column + 1, path)
+
+
+class _WhereMap(S.Map):
+    """A Map that also records the node's position (under the key ``_where``)."""
+
+    def parse(self, node, path, ctx, seen=None):
+        out = super().parse(node, path, ctx, seen)
+        if isinstance(out, dict):
+            out["_where"] = _where(ctx, node, path)
+        return out
+
+
+_NAME = S.String(pattern=NAME_PATTERN, max_length=64,
+                 hint="use 1-64 letters, digits, '.', '_' or '-'",
+                 description="unique name: letters, digits, . _ - (at most 64)")
+_TARGET = S.Map({"ra": S.Angle("ra"), "dec": S.Angle("dec")}, required=("ra", "dec"),
+                build=lambda d, n: Target(d["ra"], d["dec"]),
+                description="ICRS position of the source")
+_DURATION = S.Quantity("duration", positive=True, maximum=7 * 86400.0, example="20 min",
+                       description="duration, e.g. '20 min'")
+_ROTATION = S.Quantity("angle", minimum=-2 * math.pi, maximum=2 * math.pi,
+                       description="multibeam position angle on the sky, north through east")
+
+OBSERVATION_SPEC = S.Tagged("mode", {
+    "track": _WhereMap({"name": _NAME, "target": _TARGET, "start": S.Time(),
+                        "duration": _DURATION, "rotation": _ROTATION},
+                       required=("name", "target", "start", "duration"),
+                       description="track a source for a duration"),
+    "park": _WhereMap({"name": _NAME, "start": S.Time()}, required=("name",),
+                      description="send the feed to the park position"),
+}, aliases={"Tracking": "track", "TrackingWithAngle": "track"},
+    description="one observation", build=lambda d: _observation(d))
+
+_START_FROM = S.OneOf(("park",), (
+    (frozenset({"x", "y", "z"}), _WhereMap({"x": S.Quantity("length"), "y": S.Quantity("length"),
+                                           "z": S.Quantity("length")}, required=("x", "y", "z"))),
+    (frozenset({"az", "za"}), _WhereMap({"az": S.Quantity("angle"),
+                                        "za": S.Quantity("angle", nonnegative=True)},
+                                       required=("az", "za"))),
+    (frozenset({"plan"}), _WhereMap({"plan": S.String()}, required=("plan",))),
+), description="where the feed starts: park, {x, y, z}, {az, za} or {plan: FILE.mcap}")
+
+REQUEST_SPEC = S.Map({
+    "version": S.Number(integer=True, minimum=1, maximum=1, description="format version: 1"),
+    "config": S.String(description="bundled config name (fast) or a path"),
+    "rate": S.Quantity("frequency", positive=True, maximum=1000.0, period=True,
+                       description="setpoint rate; its period must be a whole number of ns"),
+    "dut1": S.Quantity("duration", minimum=-0.9, maximum=0.9, example="0.1 s",
+                       description="UT1-UTC"),
+    "polar_motion": S.Map({"x": S.Quantity("angle", minimum=-1e-5, maximum=1e-5,
+                                           example="0.09 arcsec"),
+                           "y": S.Quantity("angle", minimum=-1e-5, maximum=1e-5,
+                                           example="0.35 arcsec")},
+                          required=("x", "y"), description="polar motion"),
+    "atmosphere": S.OneOf(("none",), ((frozenset({"pressure", "temperature", "humidity"}),
+                                       _ATMOSPHERE),),
+                          description="weather for refraction, or none"),
+    "start_from": _START_FROM,
+    "observations": S.List(OBSERVATION_SPEC, min_items=1, max_items=MAX_OBSERVATIONS),
+}, required=("version", "observations"), description="fastplan observation request, version 1")
+
+
+def _start_from(value) -> StartFrom:
+    if value is None or value == "park":
+        return StartFrom("park")
+    w = value["_where"]
+    if "plan" in value:
+        return StartFrom("plan", plan=value["plan"], where=w)
+    if "x" in value:
+        return StartFrom("xyz", xyz=(value["x"].si, value["y"].si, value["z"].si), where=w)
+    return StartFrom("azza", az=value["az"].si, za=value["za"].si, where=w)
+
+
+def _observation(d) -> Observation:
+    return Observation(name=d["name"], mode=d["_mode"], start_ns=d.get("start"),
+                       duration_s=d["duration"].si if "duration" in d else None,
+                       target=d.get("target"),
+                       rotation=d["rotation"].si if "rotation" in d else None,
+                       where=d["_where"])
+
+
+def parse_request(data: bytes, file: str) -> Request:
+    """Parse request bytes; raises :class:`RequestError` listing every problem found."""
+    node = load_nodes(data, file)
+    value, problems = S.run(REQUEST_SPEC, node, file)
+    if value is not None:
+        problems += _check(value, node, file)
+    if problems:
+        raise RequestError(sorted(problems, key=lambda p: (p.line, p.column)))
+    rate = value.get("rate")
+    pm = value.get("polar_motion")
+    atm = value.get("atmosphere")
+    if isinstance(atm, dict):
+        atm = Atmosphere(atm["pressure"].si, atm["temperature"].si, float(atm["humidity"]))
+    cfg_node = next((v for k, v in node.value if k.value == "config"), None)
+    return Request(
+        file=file, raw=data, config=value.get("config", "fast"),
+        config_where=(Where(file, cfg_node.start_mark.line + 1, cfg_node.start_mark.column + 1,
+                            "config") if cfg_node is not None else None),
+        rate_text=f"{float(rate.number):g} {rate.unit}" if rate else None,
+        period_ns=period_ns(rate) if rate else None,
+        dut1_s=value["dut1"].si if "dut1" in value else None,
+        polar_motion=(pm["x"].si, pm["y"].si) if pm else None,
+        atmosphere=atm, start_from=_start_from(value.get("start_from")),
+        observations=tuple(value["observations"]))
+
+
+def _check(value, root, file) -> list[Problem]:
+    """Checks across fields: unique names, time order and overlaps."""
+    problems: list[Problem] = []
+    seen: dict[str, Observation] = {}
+    previous: Observation | None = None
+    for i, obs in enumerate(value["observations"]):
+        w = obs.where
+        if obs.name in seen:
+            problems.append(Problem(file, w.line, w.column, f"observations[{i}].name",
+                                    f"duplicate name {obs.name!r} (also observation line "
+                                    f"{seen[obs.name].where.line}); names must be unique"))
+        seen.setdefault(obs.name, obs)
+        if previous is not None and obs.start_ns is not None:
+            prev_end = previous.end_ns if previous.end_ns is not None else previous.start_ns
+            if prev_end is not None and obs.start_ns < prev_end:
+                what = "overlaps" if (previous.start_ns or 0) < obs.start_ns else "starts before"
+                problems.append(Problem(file, w.line, w.column, f"observations[{i}].start",
+                                        f"{obs.name!r} {what} {previous.name!r}; observations "
+                                        f"must be listed in time order without overlap"))
+        if obs.start_ns is not None:
+            previous = obs
+        elif obs.mode == "park":
+            previous = obs
+    return problems
+
+
+def read_request(path: Path) -> Request:
+    """Read and parse a request file (the only place requests are read from disk)."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise RequestError([Problem(str(path), 0, 0, "", f"cannot read request: "
+                                    f"{exc.strerror}")]) from None
+    return parse_request(data, str(path))

@@ -1,0 +1,499 @@
+"""A small declarative schema for YAML node trees: typed fields, every problem reported once
+with file, 1-based line and column and the field path, and the same description exported as a
+JSON Schema (``fastplan schema``) so editors can validate request files.
+
+Used for requests (request.py) and configurations (config.py).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import difflib
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import yaml
+
+from . import units
+from .errors import Problem
+
+
+class Invalid(Exception):
+    """Internal: the value at this node was invalid and a problem has been recorded."""
+
+
+@dataclass
+class Ctx:
+    file: str
+    problems: list[Problem] = field(default_factory=list)
+
+    def fail(self, node, path: str, message: str):
+        mark = node.start_mark if node is not None else None
+        self.problems.append(Problem(self.file, mark.line + 1 if mark else 0,
+                                     mark.column + 1 if mark else 0, path, message))
+        raise Invalid
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+_YAML_TYPE = {"tag:yaml.org,2002:int": "an integer", "tag:yaml.org,2002:float": "a number",
+              "tag:yaml.org,2002:bool": "a boolean", "tag:yaml.org,2002:null": "empty",
+              "tag:yaml.org,2002:str": "a string", "tag:yaml.org,2002:timestamp": "a timestamp"}
+
+
+def describe(node) -> str:
+    if isinstance(node, yaml.MappingNode):
+        return "a mapping"
+    if isinstance(node, yaml.SequenceNode):
+        return "a list"
+    return _YAML_TYPE.get(node.tag, "a scalar")
+
+
+class Spec:
+    description: str = ""
+
+    def parse(self, node, path: str, ctx: Ctx) -> Any:
+        raise NotImplementedError
+
+    def json_schema(self) -> dict:
+        raise NotImplementedError
+
+    def _scalar(self, node, path, ctx, expected: str) -> str:
+        if not isinstance(node, yaml.ScalarNode):
+            ctx.fail(node, path, f"expected {expected}, found {describe(node)}")
+        return node.value
+
+
+def _sexagesimal_note(node) -> str:
+    if (node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+            and ":" in node.value and node.style is None):
+        return f"unquoted {node.value!r} is read by YAML as a base-60 number; "
+    return ""
+
+
+@dataclass
+class Quantity(Spec):
+    kind: str
+    description: str = ""
+    positive: bool = False
+    nonnegative: bool = False
+    minimum: float | None = None   # SI
+    maximum: float | None = None   # SI
+    example: str | None = None
+    period: bool = False           # a rate whose period must be a whole number of ns
+
+    def parse(self, node, path, ctx):
+        ex = self.example or units.example(self.kind)
+        text = self._scalar(node, path, ctx, f"a quantity such as {ex!r}")
+        note = _sexagesimal_note(node)
+        if note:
+            ctx.fail(node, path, f"{note}write e.g. {ex!r}")
+        try:
+            q = units.parse_quantity(text, self.kind, ex)
+            if self.period:
+                units.period_ns(q)
+        except units.UnitError as exc:
+            ctx.fail(node, path, str(exc))
+        if self.positive and not q.si > 0:
+            ctx.fail(node, path, f"{text!r} must be greater than zero; write e.g. {ex!r}")
+        if self.nonnegative and q.si < 0:
+            ctx.fail(node, path, f"{text!r} must not be negative")
+        if self.minimum is not None and q.si < self.minimum:
+            ctx.fail(node, path, f"{text!r} is below the minimum "
+                                 f"{self.minimum / q.factor:g} {q.unit}")
+        if self.maximum is not None and q.si > self.maximum:
+            ctx.fail(node, path, f"{text!r} is above the maximum "
+                                 f"{self.maximum / q.factor:g} {q.unit}")
+        return q
+
+    def json_schema(self):
+        table = units.KINDS[self.kind][0]
+        alts = "|".join(re.escape(u) for u in sorted(table, key=len, reverse=True))
+        return {"type": "string", "description": self.description or f"{self.kind} with unit",
+                "pattern": rf"^\s*[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?\s*({alts})\s*$",
+                "examples": [self.example or units.example(self.kind)]}
+
+
+@dataclass
+class Number(Spec):
+    """A dimensionless number."""
+
+    description: str = ""
+    minimum: float | None = None
+    maximum: float | None = None
+    integer: bool = False
+
+    def parse(self, node, path, ctx):
+        text = self._scalar(node, path, ctx, "a number")
+        note = _sexagesimal_note(node)
+        if note:
+            ctx.fail(node, path, f"{note}write a plain number")
+        want = "an integer" if self.integer else "a number"
+        if self.integer:
+            if node.tag != "tag:yaml.org,2002:int" or not re.fullmatch(r"[+-]?\d+", text):
+                ctx.fail(node, path, f"expected an integer, found {text!r}")
+            value = int(text)
+        else:
+            numeric = node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+            # YAML 1.1 reads 1e8 (no dot, unsigned exponent) as a string: accept plain decimals.
+            if not numeric and not (node.tag == "tag:yaml.org,2002:str" and node.style is None
+                                    and re.fullmatch(units._NUMBER, text)):
+                ctx.fail(node, path, f"expected {want}, found {text!r}")
+            try:
+                value = float(text.replace("_", ""))
+            except ValueError:
+                ctx.fail(node, path, f"expected {want}, found {text!r}")
+            if not math.isfinite(value):
+                ctx.fail(node, path, f"{text!r} is not finite; write {want}")
+        if self.minimum is not None and value < self.minimum:
+            ctx.fail(node, path, f"{text} is below the minimum {self.minimum:g}")
+        if self.maximum is not None and value > self.maximum:
+            ctx.fail(node, path, f"{text} is above the maximum {self.maximum:g}")
+        return value
+
+    def json_schema(self):
+        s: dict = {"type": "integer" if self.integer else "number"}
+        if self.minimum is not None:
+            s["minimum"] = self.minimum
+        if self.maximum is not None:
+            s["maximum"] = self.maximum
+        if self.description:
+            s["description"] = self.description
+        return s
+
+
+@dataclass
+class Vector(Spec):
+    """A list of ``length`` plain numbers (unit given by the key name, e.g. ``_m``)."""
+
+    length: int
+    description: str = ""
+
+    def parse(self, node, path, ctx):
+        if not isinstance(node, yaml.SequenceNode) or len(node.value) != self.length:
+            ctx.fail(node, path, f"expected a list of {self.length} numbers")
+        return tuple(Number().parse(n, f"{path}[{i}]", ctx) for i, n in enumerate(node.value))
+
+    def json_schema(self):
+        return {"type": "array", "items": {"type": "number"}, "minItems": self.length,
+                "maxItems": self.length, "description": self.description}
+
+
+@dataclass
+class Matrix(Spec):
+    rows: int
+    cols: int
+    description: str = ""
+
+    def parse(self, node, path, ctx):
+        if not isinstance(node, yaml.SequenceNode) or len(node.value) != self.rows:
+            ctx.fail(node, path, f"expected a list of {self.rows} rows of {self.cols} numbers")
+        return tuple(Vector(self.cols).parse(n, f"{path}[{i}]", ctx)
+                     for i, n in enumerate(node.value))
+
+    def json_schema(self):
+        return {"type": "array", "items": Vector(self.cols).json_schema(),
+                "minItems": self.rows, "maxItems": self.rows, "description": self.description}
+
+
+@dataclass
+class String(Spec):
+    pattern: str | None = None
+    max_length: int | None = None
+    description: str = ""
+    hint: str = ""
+
+    def parse(self, node, path, ctx):
+        text = self._scalar(node, path, ctx, "a string")
+        if node.tag != "tag:yaml.org,2002:str":
+            ctx.fail(node, path, f"expected a string, found {describe(node)} {text!r}; "
+                                 f"quote it")
+        if self.max_length is not None and len(text) > self.max_length:
+            ctx.fail(node, path, f"{text[:20]!r}... is {len(text)} characters, over "
+                                 f"{self.max_length}")
+        if self.pattern is not None and not re.fullmatch(self.pattern, text):
+            ctx.fail(node, path, f"{text!r} is not allowed; {self.hint}")
+        return text
+
+    def json_schema(self):
+        s: dict = {"type": "string"}
+        if self.pattern:
+            s["pattern"] = f"^{self.pattern}$"
+        if self.max_length:
+            s["maxLength"] = self.max_length
+        if self.description:
+            s["description"] = self.description
+        return s
+
+
+@dataclass
+class Enum(Spec):
+    values: tuple[str, ...]
+    aliases: dict[str, str] = field(default_factory=dict)
+    description: str = ""
+
+    def parse(self, node, path, ctx):
+        text = self._scalar(node, path, ctx, f"one of {', '.join(self.values)}")
+        if text in self.values:
+            return text
+        if text in self.aliases:
+            return self.aliases[text]
+        close = difflib.get_close_matches(text, list(self.values) + list(self.aliases), 1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        ctx.fail(node, path, f"{text!r} is not one of {', '.join(self.values)}{hint}")
+
+    def json_schema(self):
+        return {"enum": list(self.values) + list(self.aliases), "description": self.description}
+
+
+_TIME = re.compile(r"^(\d{4})-(\d{2})-(\d{2})[Tt ](\d{2}):(\d{2}):(\d{2})(?:\.(\d{1,9}))?"
+                   r"\s*(Z|z|[+-]\d{2}:?\d{2})?$")
+
+
+@dataclass
+class Time(Spec):
+    """A UTC instant with an explicit zone; returns integer ns since the Unix epoch."""
+
+    description: str = ""
+
+    def parse(self, node, path, ctx):
+        text = self._scalar(node, path, ctx, "a time such as '2026-12-13T16:00:00Z'")
+        m = _TIME.match(text.strip())
+        if not m:
+            ctx.fail(node, path, f"{text!r} is not a time; write e.g. '2026-12-13T16:00:00Z'")
+        y, mo, d, hh, mm, ss = (int(g) for g in m.groups()[:6])
+        frac, zone = m.group(7) or "", m.group(8)
+        if zone is None:
+            ctx.fail(node, path, f"{text!r} has no time zone; append 'Z' for UTC, e.g. "
+                                 f"'{text.strip()}Z'")
+        if ss == 60:
+            ctx.fail(node, path, f"{text!r} is a leap second, which cannot start or end a "
+                                 f"segment; write {hh:02d}:{mm:02d}:59 or the next minute")
+        try:
+            day = _dt.date(y, mo, d)
+            _dt.time(hh, mm, ss)
+        except ValueError as exc:
+            ctx.fail(node, path, f"{text!r} is not a valid date and time ({exc})")
+        offset_min = 0
+        if zone not in ("Z", "z"):
+            sign = -1 if zone[0] == "-" else 1
+            digits = zone[1:].replace(":", "")
+            oh, om = int(digits[:2]), int(digits[2:])
+            if oh > 23 or om > 59:
+                ctx.fail(node, path, f"{text!r} has an invalid zone offset {zone}")
+            offset_min = sign * (oh * 60 + om)
+        days = day.toordinal() - _dt.date(1970, 1, 1).toordinal()
+        secs = days * 86400 + hh * 3600 + mm * 60 + ss - offset_min * 60
+        return secs * 10**9 + int(frac.ljust(9, "0") or 0)
+
+    def json_schema(self):
+        return {"type": "string", "description": self.description or
+                "UTC instant with zone, e.g. 2026-12-13T16:00:00Z",
+                "pattern": _TIME.pattern.replace(r"(Z|z|[+-]\d{2}:?\d{2})?$",
+                                                 r"(Z|z|[+-]\d{2}:?\d{2})$")}
+
+
+@dataclass
+class Angle(Spec):
+    """A right ascension or declination, read from the raw text (sexagesimal forms too)."""
+
+    which: str  # "ra" or "dec"
+    description: str = ""
+
+    def parse(self, node, path, ctx):
+        text = self._scalar(node, path, ctx, "an angle such as '05h34m31.94s'")
+        try:
+            return units.parse_ra(text) if self.which == "ra" else units.parse_dec(text)
+        except units.UnitError as exc:
+            ctx.fail(node, path, str(exc))
+
+    def json_schema(self):
+        return {"type": "string", "description": self.description or
+                ("ICRS right ascension: 05h34m31.94s, 05:34:31.94 or 83.633 deg"
+                 if self.which == "ra" else
+                 "ICRS declination: +22d00m52.2s, +22:00:52.2 or 22.0145 deg")}
+
+
+@dataclass
+class Map(Spec):
+    """A mapping with known keys; unknown keys get a did-you-mean, duplicates are errors.
+
+    ``build`` turns the dict of parsed values into the result (a dataclass, say)."""
+
+    fields: dict[str, Spec]
+    required: tuple[str, ...] = ()
+    build: Callable[[dict, Any], Any] | None = None
+    description: str = ""
+    extra_check: Callable[[dict, Any, str, Ctx], None] | None = None
+
+    def entries(self, node, path, ctx) -> dict:
+        if not isinstance(node, yaml.MappingNode):
+            keys = ", ".join(self.required) or ", ".join(self.fields)
+            ctx.fail(node, path, f"expected a mapping with {keys}, found {describe(node)}")
+        seen: dict[str, Any] = {}
+        for knode, vnode in node.value:
+            if not isinstance(knode, yaml.ScalarNode):
+                ctx.problems.append(Problem(ctx.file, knode.start_mark.line + 1,
+                                            knode.start_mark.column + 1, path,
+                                            "keys must be plain names"))
+                continue
+            key = knode.value
+            if key in seen:
+                first = seen[key][0].start_mark.line + 1
+                ctx.problems.append(Problem(ctx.file, knode.start_mark.line + 1,
+                                            knode.start_mark.column + 1, _join(path, key),
+                                            f"duplicate key (first given on line {first}); "
+                                            f"keep one"))
+                continue
+            seen[key] = (knode, vnode)
+        return seen
+
+    def parse(self, node, path, ctx, seen=None):
+        if seen is None:
+            seen = self.entries(node, path, ctx)
+        out: dict[str, Any] = {}
+        bad = False
+        for key, (knode, vnode) in seen.items():
+            if key not in self.fields:
+                close = difflib.get_close_matches(key, list(self.fields), 1, 0.6)
+                hint = f"; did you mean {close[0]!r}?" if close else \
+                    f"; known keys: {', '.join(self.fields)}"
+                ctx.problems.append(Problem(ctx.file, knode.start_mark.line + 1,
+                                            knode.start_mark.column + 1, _join(path, key),
+                                            f"unknown key{hint}"))
+                bad = True
+                continue
+            try:
+                out[key] = self.fields[key].parse(vnode, _join(path, key), ctx)
+            except Invalid:
+                bad = True
+        for key in self.required:
+            if key not in seen:
+                ctx.problems.append(Problem(ctx.file, node.start_mark.line + 1,
+                                            node.start_mark.column + 1, path or key,
+                                            f"missing required key {key!r}" if path else
+                                            f"missing required key {key!r}"))
+                bad = True
+        if bad:
+            raise Invalid
+        if self.extra_check is not None:
+            self.extra_check(out, node, path, ctx)
+        return self.build(out, node) if self.build else out
+
+    def json_schema(self):
+        return {"type": "object", "description": self.description,
+                "properties": {k: v.json_schema() for k, v in self.fields.items()},
+                "required": list(self.required), "additionalProperties": False}
+
+
+@dataclass
+class List(Spec):
+    item: Spec
+    min_items: int = 0
+    max_items: int | None = None
+    description: str = ""
+
+    def parse(self, node, path, ctx):
+        if not isinstance(node, yaml.SequenceNode):
+            ctx.fail(node, path, f"expected a list, found {describe(node)}")
+        if len(node.value) < self.min_items:
+            ctx.fail(node, path, f"needs at least {self.min_items} item(s)")
+        if self.max_items is not None and len(node.value) > self.max_items:
+            ctx.fail(node, path, f"has {len(node.value)} items, over the limit of "
+                                 f"{self.max_items}")
+        out, bad = [], False
+        for i, n in enumerate(node.value):
+            try:
+                out.append(self.item.parse(n, f"{path}[{i}]", ctx))
+            except Invalid:
+                bad = True
+        if bad:
+            raise Invalid
+        return out
+
+    def json_schema(self):
+        s: dict = {"type": "array", "items": self.item.json_schema(), "minItems": self.min_items,
+                   "description": self.description}
+        if self.max_items is not None:
+            s["maxItems"] = self.max_items
+        return s
+
+
+@dataclass
+class Tagged(Spec):
+    """A mapping whose allowed keys depend on the value of one key (``mode``)."""
+
+    key: str
+    variants: dict[str, Map]
+    aliases: dict[str, str] = field(default_factory=dict)
+    description: str = ""
+    build: Callable[[dict], Any] | None = None
+
+    def parse(self, node, path, ctx):
+        probe = Map(fields={})
+        seen = probe.entries(node, path, ctx)
+        if self.key not in seen:
+            ctx.fail(node, path, f"missing required key {self.key!r} (one of "
+                                 f"{', '.join(self.variants)})")
+        enum = Enum(tuple(self.variants), self.aliases)
+        kind = enum.parse(seen[self.key][1], _join(path, self.key), ctx)
+        variant = self.variants[kind]
+        rest = dict(seen)
+        rest.pop(self.key)
+        out = variant.parse(node, path, ctx, seen=rest)
+        if isinstance(out, dict):
+            out["_" + self.key] = kind
+        return self.build(out) if self.build else out
+
+    def json_schema(self):
+        alts = []
+        for name, m in self.variants.items():
+            s = m.json_schema()
+            names = [name] + [a for a, v in self.aliases.items() if v == name]
+            s["properties"] = {self.key: {"enum": names}, **s["properties"]}
+            s["required"] = [self.key] + list(s["required"])
+            alts.append(s)
+        return {"oneOf": alts, "description": self.description}
+
+
+@dataclass
+class OneOf(Spec):
+    """A scalar keyword or one of several mappings, told apart by their keys."""
+
+    keywords: tuple[str, ...]
+    maps: tuple[tuple[frozenset, Map], ...]
+    description: str = ""
+
+    def parse(self, node, path, ctx):
+        if isinstance(node, yaml.ScalarNode):
+            if node.value in self.keywords:
+                return node.value
+            ctx.fail(node, path, f"{node.value!r} is not one of {', '.join(self.keywords)} "
+                                 f"or a mapping")
+        if isinstance(node, yaml.MappingNode):
+            keys = {k.value for k, _ in node.value if isinstance(k, yaml.ScalarNode)}
+            for trigger, m in self.maps:
+                if keys & trigger:
+                    return m.parse(node, path, ctx)
+        forms = ", ".join(list(self.keywords) + ["{" + ", ".join(m.fields) + "}"
+                                                 for _, m in self.maps])
+        ctx.fail(node, path, f"expected one of {forms}")
+
+    def json_schema(self):
+        return {"oneOf": [{"enum": list(self.keywords)}] + [m.json_schema() for _, m in self.maps],
+                "description": self.description}
+
+
+def run(spec: Spec, node, file: str):
+    """Parse ``node`` with ``spec``; returns ``(value or None, problems)``."""
+    ctx = Ctx(file)
+    try:
+        value = spec.parse(node, "", ctx)
+    except Invalid:
+        value = None
+    ctx.problems.sort(key=lambda p: (p.line, p.column))
+    return value, ctx.problems

@@ -1,0 +1,177 @@
+"""Quantities with units, as written in request and config files, converted to SI once.
+
+A value states its unit (``"15 arcsec/s"``, ``"20 min"``); a bare number where a unit is needed
+is an error that shows the expected form, never a guess. Inside fastplan everything is SI and
+radians, except where a name says otherwise (``pressure_hpa``, ``temperature_c``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+
+_DEG = math.pi / 180.0
+
+# kind -> (unit -> factor to SI), an example for messages, and the SI unit's name.
+KINDS: dict[str, tuple[dict[str, float], str]] = {
+    "angle": ({"rad": 1.0, "deg": _DEG, "arcmin": _DEG / 60, "arcsec": _DEG / 3600,
+               "mas": _DEG / 3.6e6}, "20 arcmin"),
+    "length": ({"m": 1.0, "mm": 1e-3, "cm": 1e-2, "km": 1e3}, "4.5 m"),
+    "duration": ({"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0}, "20 min"),
+    "frequency": ({"Hz": 1.0, "kHz": 1e3}, "10 Hz"),
+    "speed": ({"m/s": 1.0, "mm/s": 1e-3}, "400 mm/s"),
+    "acceleration": ({"m/s^2": 1.0, "mm/s^2": 1e-3}, "25 mm/s^2"),
+    "jerk": ({"m/s^3": 1.0, "mm/s^3": 1e-3}, "5 mm/s^3"),
+    "angular_rate": ({"rad/s": 1.0, "deg/s": _DEG, "deg/min": _DEG / 60, "deg/h": _DEG / 3600,
+                      "arcmin/s": _DEG / 60, "arcsec/s": _DEG / 3600}, "15 arcsec/s"),
+    "angular_acceleration": ({"rad/s^2": 1.0, "deg/s^2": _DEG, "arcsec/s^2": _DEG / 3600},
+                             "0.02 deg/s^2"),
+    "angular_jerk": ({"rad/s^3": 1.0, "deg/s^3": _DEG, "arcsec/s^3": _DEG / 3600},
+                     "0.005 deg/s^3"),
+    "pressure_hpa": ({"hPa": 1.0, "mbar": 1.0, "Pa": 0.01, "kPa": 10.0}, "888 hPa"),
+    "temperature_c": ({"degC": 1.0}, "15 degC"),
+    "mass": ({"kg": 1.0, "t": 1000.0}, "30091.8 kg"),
+    "linear_density": ({"kg/m": 1.0}, "10 kg/m"),
+    "force": ({"N": 1.0, "kN": 1e3, "MN": 1e6}, "120 kN"),
+}
+
+_ALIASES = {"m/s2": "m/s^2", "mm/s2": "mm/s^2", "m/s3": "m/s^3", "mm/s3": "mm/s^3",
+            "deg/s2": "deg/s^2", "deg/s3": "deg/s^3", "rad/s2": "rad/s^2", "rad/s3": "rad/s^3",
+            "sec": "s", "second": "s", "seconds": "s", "minute": "min", "minutes": "min",
+            "hour": "h", "hours": "h", "degree": "deg", "degrees": "deg", "hz": "Hz",
+            "°C": "degC", "C": "degC", "°": "deg"}
+
+_NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
+_QUANTITY = re.compile(rf"^\s*(?P<num>{_NUMBER})\s*(?P<unit>[^\s\d+\-.][^\s]*)?\s*$")
+
+
+class UnitError(ValueError):
+    """A value that is not a quantity of the expected kind; the message says what to write."""
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A parsed quantity: its SI value, the exact decimal number and the unit as written."""
+
+    si: float
+    number: Fraction
+    unit: str
+    factor: float
+
+
+def unit_kind(unit: str) -> str | None:
+    unit = _ALIASES.get(unit, unit)
+    for kind, (table, _) in KINDS.items():
+        if unit in table:
+            return kind
+    return None
+
+
+def example(kind: str) -> str:
+    return KINDS[kind][1]
+
+
+def _readable(kind: str) -> str:
+    return kind.removesuffix("_hpa").removesuffix("_c").replace("_", " ")
+
+
+def _article(noun: str) -> str:
+    return ("an " if noun[0] in "aeiou" else "a ") + noun
+
+
+def parse_quantity(text: str, kind: str, ex: str | None = None) -> Quantity:
+    """Parse ``"<number> <unit>"`` of the given kind (see :data:`KINDS`) into SI; ``ex`` is the
+    example shown in messages."""
+    table, default_ex = KINDS[kind]
+    ex = ex or default_ex
+    readable = _readable(kind)
+    m = _QUANTITY.match(text)
+    if not m:
+        raise UnitError(f"{text!r} is not a number with a unit; write e.g. {ex!r}")
+    unit = m.group("unit")
+    if unit is None:
+        raise UnitError(f"{text!r} has no unit; write e.g. {ex!r}")
+    unit = _ALIASES.get(unit, unit)
+    if unit not in table:
+        other = unit_kind(unit)
+        units = ", ".join(table)
+        if other is not None:
+            raise UnitError(f"{text!r} is {_article(_readable(other))}, expected "
+                            f"{_article(readable)} in {units}; write e.g. {ex!r}")
+        raise UnitError(f"unknown unit {m.group('unit')!r} for {_article(readable)}; use one of "
+                        f"{units}, e.g. {ex!r}")
+    number = Fraction(m.group("num"))
+    si = float(number) * table[unit]
+    if not math.isfinite(si):
+        raise UnitError(f"{text!r} is not finite; write e.g. {ex!r}")
+    return Quantity(si=si, number=number, unit=unit, factor=table[unit])
+
+
+def period_ns(rate: Quantity) -> int:
+    """Sample period in integer ns of a rate; raises if it is not a whole number of ns."""
+    hz = rate.number * Fraction(KINDS["frequency"][0][rate.unit]).limit_denominator(1)
+    if hz <= 0:
+        raise UnitError("the rate must be positive; write e.g. '10 Hz'")
+    period = Fraction(10**9) / hz
+    if period.denominator != 1:
+        raise UnitError(f"{float(hz):g} Hz has a period of {float(period):.3f} ns, not a whole "
+                        f"number of ns; use a rate whose period is, e.g. '10 Hz', '8 Hz' or '2 Hz'")
+    return int(period)
+
+
+# Sexagesimal angles: RA in hours, Dec in degrees.
+_SEXA_LETTERS = re.compile(
+    r"^\s*(?P<sign>[+-])?(?P<a>\d+)(?P<u1>[hd])\s*(?:(?P<b>\d+)m\s*(?:(?P<c>\d+(?:\.\d*)?)s)?)?\s*$")
+_SEXA_COLON = re.compile(r"^\s*(?P<sign>[+-])?(?P<a>\d+):(?P<b>\d+)(?::(?P<c>\d+(?:\.\d*)?))?\s*$")
+
+
+def _sexagesimal(text: str, unit_letter: str):
+    m = _SEXA_LETTERS.match(text)
+    if m and m.group("u1") != unit_letter:
+        return None
+    m = m or _SEXA_COLON.match(text)
+    if not m:
+        return None
+    a = int(m.group("a"))
+    b = int(m.group("b") or 0)
+    c = float(m.group("c") or 0.0)
+    if b >= 60 or c >= 60:
+        raise UnitError(f"{text!r}: minutes and seconds must be below 60")
+    sign = -1.0 if m.group("sign") == "-" else 1.0
+    return sign * (a + b / 60.0 + c / 3600.0)
+
+
+def parse_ra(text: str) -> float:
+    """Right ascension (rad) from ``05h34m31.94s``, ``05:34:31.94`` or an angle such as
+    ``83.633 deg``; the result lies in [0, 2 pi)."""
+    hours = _sexagesimal(text, "h")
+    if hours is not None:
+        if hours < 0 or hours >= 24:
+            raise UnitError(f"right ascension {text!r} must lie in 0h..24h")
+        return hours * math.pi / 12.0
+    try:
+        value = parse_quantity(text, "angle").si
+    except UnitError:
+        raise UnitError(f"{text!r} is not a right ascension; write e.g. '05h34m31.94s', "
+                        f"'05:34:31.94' or '83.633 deg'") from None
+    if value < 0 or value >= 2 * math.pi:
+        raise UnitError(f"right ascension {text!r} must lie in 0..360 deg")
+    return value
+
+
+def parse_dec(text: str) -> float:
+    """Declination (rad) from ``+22d00m52.2s``, ``+22:00:52.2`` or ``22.0145 deg``."""
+    deg = _sexagesimal(text, "d")
+    if deg is None:
+        try:
+            value = parse_quantity(text, "angle").si
+        except UnitError:
+            raise UnitError(f"{text!r} is not a declination; write e.g. '+22d00m52.2s', "
+                            f"'+22:00:52.2' or '22.0145 deg'") from None
+    else:
+        value = math.radians(deg)
+    if abs(value) > math.pi / 2 + 1e-15:
+        raise UnitError(f"declination {text!r} lies beyond +-90 deg")
+    return value
