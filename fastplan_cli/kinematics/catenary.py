@@ -206,10 +206,12 @@ def initial_forces(l, h, L0, w, EA):
     EA = np.broadcast_to(np.asarray(EA, float), l.shape)
     c = np.hypot(l, h)
     k = w * w * l * l * c / 24.0
-    # f(T) = L0 (1 + T/EA) - c - k / T^2 increases in T; start above the root (where it is
-    # convex Newton then approaches it monotonically from the right).
-    T = np.maximum(EA * np.maximum(c / L0 - 1.0, 0.0), np.sqrt(k / np.maximum(L0 - c, 1e-9 * c)))
-    T = np.maximum(T, 1e-3 * (w * L0 + 1.0)) * 2.0
+    # f(T) = L0 (1 + T/EA) - c - k / T^2 increases and is concave in T, so Newton from the
+    # left of the root climbs to it monotonically; from the right it overshoots once to the left.
+    excess = L0 - c
+    slack = np.sqrt(k / np.where(excess > 0.0, excess, 1.0))
+    T = np.where(excess > 0.0, slack, EA * np.maximum(-excess, 0.0) / L0)
+    T = np.maximum(T, 1e-9 * (w * L0 + EA))
     for _ in range(60):
         f = L0 * (1.0 + T / EA) - c - k / T**2
         fp = L0 / EA + 2.0 * k / T**3

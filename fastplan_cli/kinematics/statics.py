@@ -1,0 +1,233 @@
+"""Cable statics of the feed cabin: the six tensions that hold it still, with straight cables and
+with heavy elastic cables (catenaries, see :mod:`.catenary`).
+
+Frames and signs. Everything is in the site frame (origin sphere centre, x east, y north, z up;
+m, N, kg). Cable ``i`` runs from its cabin anchor ``r_i`` to its tower exit point ``t_i``; a
+straight cable pulls the cabin along ``u_i = (t_i - r_i)/|t_i - r_i|``. Moments are taken about
+the cabin's centre of mass ``c``, so the weight ``-m g z`` puts no moment on the cabin and
+equilibrium reads
+
+    sum_i F_i = m g z,    sum_i (r_i - c) x F_i = 0,
+
+with ``F_i`` the force cable ``i`` puts on the cabin: ``T_i u_i`` for a straight cable, and
+``H_i e_i + V_i z`` for a catenary, ``e_i`` the horizontal unit vector from anchor to tower
+(the catenary lies in the vertical plane through its ends). Only the cabin is balanced here:
+the feed, A-B rotator and everything else carried must be in ``mass`` and ``center_of_mass``.
+
+Gravity. ``G_STANDARD`` (9.80665 m/s^2) is the default. The normal gravity at FAST (25.65 deg N,
+1110 m) is about 9.7866 m/s^2, 0.2 % less; pass it as ``g`` where that matters. The rope weight
+per metre uses the same ``g``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InfeasibleError
+from .catenary import Catenary, end_jacobian, end_offsets
+
+G_STANDARD = 9.80665  # m/s^2
+
+
+@dataclass(frozen=True)
+class Rope:
+    """Cable properties (the defaults are assumptions: 46 mm steel rope, fast-facts.md)."""
+
+    mass_per_length: float = 10.0   # kg per m of unstrained rope
+    stiffness: float = 1.0e8        # EA, N
+
+
+def center_of_mass(cabin_center: np.ndarray, cabin_rotation: np.ndarray,
+                   com_offset: np.ndarray) -> np.ndarray:
+    """Cabin centre of mass in the site frame (N, 3), m, from the anchor-plane centre
+    ``cabin_center`` (N, 3), ``R_C`` (N, 3, 3) and the offset (3,) in the cabin frame, m."""
+    return np.asarray(cabin_center) + np.einsum("nij,j->ni", cabin_rotation,
+                                                np.asarray(com_offset, dtype=float))
+
+
+def _moment_arms(anchor_points, com):
+    return np.asarray(anchor_points, float) - np.asarray(com, float)[:, None, :]
+
+
+def structure_matrix(anchor_points: np.ndarray, towers: np.ndarray,
+                     center_of_mass: np.ndarray) -> np.ndarray:
+    """(N, 6, 6) matrix whose column ``i`` is the wrench (force; moment about the centre of
+    mass) of a unit tension in straight cable ``i``. ``anchor_points`` (N, 6, 3), ``towers``
+    (6, 3), ``center_of_mass`` (N, 3), m."""
+    d = np.asarray(towers, float)[None] - np.asarray(anchor_points, float)
+    u = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    m = np.cross(_moment_arms(anchor_points, center_of_mass), u)
+    return np.concatenate([u, m], axis=-1).swapaxes(-1, -2)
+
+
+def _weight_wrench(n, mass, g):
+    wrench = np.zeros((n, 6))
+    wrench[:, 2] = mass * g
+    return wrench
+
+
+def straight_tensions(anchor_points: np.ndarray, towers: np.ndarray,
+                      center_of_mass: np.ndarray, mass: float,
+                      g: float = G_STANDARD) -> np.ndarray:
+    """Tensions (N, 6), N, in six massless straight cables that hold the cabin of ``mass`` (kg)
+    in equilibrium: one 6x6 solve per sample. A negative value means that cable would have to
+    push. Raises ``numpy.linalg.LinAlgError`` at a singular configuration."""
+    A = structure_matrix(anchor_points, towers, center_of_mass)
+    rhs = _weight_wrench(A.shape[0], mass, g)
+    return np.linalg.solve(A, rhs[..., None])[..., 0]
+
+
+def straight_unstrained_length(chord_length, tension, stiffness):
+    """Unstrained length (m) of a massless elastic cable of chord ``chord_length`` (m) under
+    ``tension`` (N): ``chord / (1 + T/EA)``."""
+    return np.asarray(chord_length) / (1.0 + np.asarray(tension) / stiffness)
+
+
+def cabin_wrench(anchor_points: np.ndarray, center_of_mass: np.ndarray,
+                 cable_forces: np.ndarray, mass: float, g: float = G_STANDARD) -> np.ndarray:
+    """Net force (N) and moment about the centre of mass (N m) on the cabin, (N, 6), from the
+    forces the cables put on it, ``cable_forces`` (N, 6, 3), and its weight. Zero in
+    equilibrium."""
+    f = np.sum(cable_forces, axis=1)
+    f[:, 2] -= mass * g
+    m = np.sum(np.cross(_moment_arms(anchor_points, center_of_mass), cable_forces), axis=1)
+    return np.concatenate([f, m], axis=-1)
+
+
+def relative_wrench_error(wrench: np.ndarray, anchor_points: np.ndarray,
+                          center_of_mass: np.ndarray, mass: float,
+                          g: float = G_STANDARD) -> np.ndarray:
+    """Largest component of a wrench (N, 6) relative to the cabin weight: forces over ``m g``,
+    moments over ``m g`` times the largest anchor distance from the centre of mass."""
+    weight = mass * g
+    arm = np.max(np.linalg.norm(_moment_arms(anchor_points, center_of_mass), axis=-1), axis=-1)
+    return np.maximum(np.max(np.abs(wrench[:, :3]), axis=-1) / weight,
+                      np.max(np.abs(wrench[:, 3:]), axis=-1) / (weight * arm))
+
+
+@dataclass(frozen=True)
+class CableStatics:
+    """Catenary equilibrium for N samples; arrays (N, 6) unless stated, SI units."""
+
+    cabin_tension: np.ndarray       # N, at the cabin anchor
+    tower_tension: np.ndarray       # N, at the tower exit point
+    horizontal_force: np.ndarray    # H, N
+    vertical_force: np.ndarray      # V at the cabin end, N (up on the cabin positive)
+    unstrained_length: np.ndarray   # L0, m: what the winch has paid out beyond the exit point
+    arc_length: np.ndarray          # stretched length along the rope, m
+    chord_length: np.ndarray        # straight distance anchor - tower, m
+    sag: np.ndarray                 # largest vertical chord-to-rope distance, m
+    cabin_angle: np.ndarray         # rope below the chord at the cabin, rad
+    cabin_forces: np.ndarray        # (N, 6, 3) force each rope puts on the cabin, N
+    iterations: np.ndarray          # (N,) Newton iterations of the cabin balance
+    residual: np.ndarray            # (N,) final relative wrench error (see relative_wrench_error)
+    catenary: Catenary              # the ropes themselves, arrays (N, 6)
+
+
+def _cable_spans(anchor_points, towers):
+    d = np.asarray(towers, float)[None] - np.asarray(anchor_points, float)
+    l = np.hypot(d[..., 0], d[..., 1])
+    e = np.zeros_like(d)
+    e[..., 0], e[..., 1] = d[..., 0] / l, d[..., 1] / l
+    return l, d[..., 2], e
+
+
+def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
+                     center_of_mass: np.ndarray, mass: float, rope: Rope = Rope(),
+                     g: float = G_STANDARD, initial: Catenary | None = None,
+                     tol: float = 1e-10, max_iter: int = 30) -> CableStatics:
+    """Cabin equilibrium with six heavy elastic cables, all N samples at once.
+
+    ``anchor_points`` (N, 6, 3), ``towers`` (6, 3), ``center_of_mass`` (N, 3) in m; ``mass`` in
+    kg. Unknowns per sample: each rope's ``(H_i, V_i, L0_i)``, 18 in all; equations: the 6
+    balance equations (linear in ``H, V``) and the 12 end-point conditions of the ropes
+    (Irvine's equations). Newton on all 18 with the analytic Jacobian, reduced per sample to a
+    6x6 solve for the six ``dL0`` by eliminating each rope's 2x2 block, i.e. the six unstrained
+    lengths are the unknowns, as for a winch. Samples are independent and solved together.
+
+    ``initial``: a previous solution (e.g. the neighbouring samples of a trajectory) to start
+    from; by default each sample starts from the straight-cable tensions, with ``L0`` from the
+    chord, the elastic strain and the parabolic arc excess. Converged when the balance is met to
+    ``tol`` relative to the cabin weight (see :func:`relative_wrench_error`) and every rope's
+    ends to 1e-11 of its chord. Raises :class:`InfeasibleError` if a sample does not converge
+    or a rope would need ``H <= 0`` there (it would have to push).
+    """
+    r = np.asarray(anchor_points, float)
+    com = np.asarray(center_of_mass, float)
+    n = r.shape[0]
+    w = rope.mass_per_length * g
+    EA = rope.stiffness
+    l, h, e = _cable_spans(r, towers)
+    chord = np.hypot(l, h)
+    rho = _moment_arms(r, com)
+    zhat = np.zeros_like(e)
+    zhat[..., 2] = 1.0
+    # Balance equations B_h H + B_v V = W: columns are the wrenches of unit H and unit V.
+    Bh = np.concatenate([e, np.cross(rho, e)], axis=-1).swapaxes(-1, -2)
+    Bv = np.concatenate([zhat, np.cross(rho, zhat)], axis=-1).swapaxes(-1, -2)
+    target = _weight_wrench(n, mass, g)
+    weight = mass * g
+    arm = np.max(np.linalg.norm(rho, axis=-1), axis=-1)
+    scale = np.concatenate([np.full((n, 3), weight), np.repeat((weight * arm)[:, None], 3, 1)],
+                           axis=1)
+
+    if initial is None:
+        T = straight_tensions(r, towers, com, mass, g)
+        T = np.where(T > 0.0, T, 0.1 * weight)
+        H, V = T * l / chord, T * h / chord
+        L0 = (chord + w * w * l * l * chord / (24.0 * T * T)) / (1.0 + T / EA)
+    else:
+        H = np.array(initial.horizontal_force, float)
+        V = np.array(initial.vertical_force, float)
+        L0 = np.array(initial.unstrained_length, float)
+
+    its = np.zeros(n, dtype=int)
+    len_tol = 1e-11 * chord
+    for it in range(max_iter + 1):
+        x, z = end_offsets(H, V, L0, w, EA)
+        rx, rz = x - l, z - h
+        r_eq = np.einsum("nij,nj->ni", Bh, H) + np.einsum("nij,nj->ni", Bv, V) - target
+        ok_eq = np.all(np.abs(r_eq) <= tol * scale, axis=-1)
+        ok_len = np.all(np.maximum(np.abs(rx), np.abs(rz)) <= len_tol, axis=-1)
+        todo = ~(ok_eq & ok_len)
+        if not todo.any():
+            break
+        if it == max_iter:
+            bad = np.flatnonzero(todo)
+            raise InfeasibleError(
+                f"cable statics: the catenary balance did not converge in {max_iter} Newton "
+                f"iterations at {bad.size} sample(s), first at sample {bad[0]}",
+                mechanism="cables", quantity="catenary equilibrium")
+        lH, lV, lL, hH, hV, hL = end_jacobian(H, V, L0, w, EA)
+        det = lH * hV - lV * hH
+        aH = -(hV * rx - lV * rz) / det
+        aV = -(-hH * rx + lH * rz) / det
+        bH = -(hV * lL - lV * hL) / det
+        bV = -(-hH * lL + lH * hL) / det
+        M = Bh * bH[:, None, :] + Bv * bV[:, None, :]
+        rhs = -r_eq - np.einsum("nij,nj->ni", Bh, aH) - np.einsum("nij,nj->ni", Bv, aV)
+        dL = np.linalg.solve(M, rhs[..., None])[..., 0]
+        dH, dV = aH + bH * dL, aV + bV * dL
+        # One step length per sample, so that the Newton direction is kept; it only bites
+        # when a step would more than halve some H (far from equilibrium).
+        t = np.min(np.where(H + dH < 0.5 * H, -0.5 * H / np.minimum(dH, -1e-300), 1.0), axis=-1)
+        t = np.where(todo, t, 0.0)[:, None]
+        H, V, L0 = H + t * dH, V + t * dV, L0 + t * dL
+        its = its + todo
+
+    if np.any(H <= 0.0):
+        bad = np.flatnonzero(np.any(H <= 0.0, axis=-1))
+        raise InfeasibleError(
+            f"cable statics: a cable would have to push at {bad.size} sample(s), first at "
+            f"sample {bad[0]}", mechanism="cables", quantity="horizontal cable force")
+    cat = Catenary(H, V, L0, np.full_like(H, w), np.full_like(H, EA), np.repeat(its[:, None], 6, 1))
+    forces = H[..., None] * e + V[..., None] * zhat
+    residual = relative_wrench_error(cabin_wrench(r, com, forces, mass, g), r, com, mass, g)
+    return CableStatics(
+        cabin_tension=cat.cabin_tension, tower_tension=cat.tower_tension,
+        horizontal_force=H, vertical_force=V, unstrained_length=L0,
+        arc_length=cat.arc_length, chord_length=chord, sag=cat.sag,
+        cabin_angle=cat.cabin_angle, cabin_forces=forces, iterations=its,
+        residual=residual, catenary=cat)
