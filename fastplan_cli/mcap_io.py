@@ -1,0 +1,303 @@
+"""The MCAP output contract, version 1 (docs/output-format.md): schemas, bulk JSON encoding of
+setpoint columns, and an atomic, deterministic writer.
+
+One of the three edges that touch files. Messages are JSON (``message_encoding: json``), each
+topic with a JSON Schema whose descriptions give units. Encoding works on whole columns: each
+numeric column is formatted once with numpy's shortest round-trip repr and the message texts are
+assembled column by column, not with a dict and a ``json.dumps`` per message.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from . import __version__
+
+FORMAT_VERSION = 1
+LIBRARY = f"fastplan {__version__}"
+CHUNK_SIZE = 1 << 20
+
+_VEC = {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"},
+                                         "z": {"type": "number"}},
+        "required": ["x", "y", "z"], "additionalProperties": False}
+
+
+def _vec(desc):
+    return {**_VEC, "description": desc}
+
+
+def _num(desc, nullable=False):
+    return {"type": ["number", "null"] if nullable else "number", "description": desc}
+
+
+def _six(desc, nullable=False):
+    arr = {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6,
+           "description": desc}
+    return {"oneOf": [arr, {"type": "null"}], "description": desc} if nullable else arr
+
+
+SEGMENT_KINDS = ("observe", "start", "termination", "switch_line", "switch_focal", "hold",
+                 "transition")
+
+
+def _schema(title, props, extra_required=()):
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": title,
+            "type": "object", "properties": props,
+            "required": list(props), "additionalProperties": False}
+
+
+FEED_SCHEMA = _schema("fastplan.FeedSetpoint", {
+    "segment": {"enum": list(SEGMENT_KINDS), "description": "kind of the segment"},
+    "observation": {"type": "string", "description": "the observation observed, approached "
+                                                     "or left"},
+    "position": _vec("feed phase centre, site frame (origin sphere centre, x east, y north, "
+                     "z up), m"),
+    "velocity": _vec("m/s"), "acceleration": _vec("m/s^2"), "jerk": _vec("m/s^3"),
+    "axis": _vec("unit vector of the feed's z axis (towards the source), site frame"),
+    "tilt_azimuth": _num("tilt-and-torsion phi of the feed frame R_C R_AB, rad, from +x "
+                         "towards +y (0 at zero tilt, where it is undefined)"),
+    "tilt": _num("tilt of the feed axis from +z, rad"),
+    "torsion": _num("torsion of the feed frame R_C R_AB (before the multibeam rotation), rad"),
+    "zenith_angle": _num("zenith angle of the pointing, rad"),
+    "ra": _num("ICRS right ascension of the beam centre on observing segments, rad", True),
+    "dec": _num("ICRS declination of the beam centre on observing segments, rad", True),
+})
+
+CABLE_SCHEMA = _schema("fastplan.CableRobotSetpoint", {
+    "control_point": _vec("A-B rotator centre P_AB (Eq. 9), site frame, m"),
+    "cabin_center": _vec("centre of the cabin's cable-anchor plane, site frame, m"),
+    "cabin_tilt_azimuth": _num("tilt azimuth of the cabin R_C, rad (0 at zero tilt)"),
+    "cabin_tilt": _num("tilt of the cabin R_C, rad (torsion is 0)"),
+    "cable_lengths": _six("straight chord lengths tower exit -> cabin anchor, config cable "
+                          "order, m"),
+    "cable_rates": _six("time derivatives of the chord lengths, m/s"),
+    "cable_accels": _six("second time derivatives of the chord lengths, m/s^2"),
+    "cable_tensions": _six("cable tensions at the cabin end, N (null until statics exist)",
+                           nullable=True),
+})
+
+AB_SCHEMA = _schema("fastplan.ABRotatorSetpoint", {
+    "theta_a": _num("A axis angle, rad"), "theta_b": _num("B axis angle, rad"),
+    "rate_a": _num("rad/s"), "rate_b": _num("rad/s"),
+    "accel_a": _num("rad/s^2"), "accel_b": _num("rad/s^2"),
+})
+
+MULTIBEAM_SCHEMA = _schema("fastplan.MultibeamSetpoint", {
+    "angle": _num("rotation of the multibeam receiver about the feed's z axis, rad"),
+    "rate": _num("rad/s"), "accel": _num("rad/s^2"),
+})
+
+SEGMENT_SCHEMA = _schema("fastplan.Segment", {
+    "kind": {"enum": list(SEGMENT_KINDS)},
+    "observation": {"type": "string"},
+    "label": {"type": ["string", "null"], "description": "e.g. on/off, or null"},
+    "row": {"type": ["integer", "null"], "description": "0-based scan row, or null"},
+    "start_ns": {"type": "integer", "description": "start, ns since the Unix epoch (UTC)"},
+    "end_ns": {"type": "integer", "description": "end (exclusive), ns since the Unix epoch"},
+    "duration_s": {"type": "number", "description": "s"},
+})
+
+TOPICS = {
+    "/feed": FEED_SCHEMA,
+    "/cable_robot": CABLE_SCHEMA,
+    "/ab_rotator": AB_SCHEMA,
+    "/multibeam": MULTIBEAM_SCHEMA,
+    "/segments": SEGMENT_SCHEMA,
+}
+SETPOINT_TOPICS = ("/feed", "/cable_robot", "/ab_rotator", "/multibeam")
+
+
+# --------------------------------------------------------------------------------------------
+# Bulk encoding
+#
+# orjson formats a whole float64 column at once with a shortest round-trip algorithm: about
+# 0.1 us a number here, against 0.5-0.7 us for Python's repr or '%.17g' (measured on this
+# machine: a 19-number row costs 0.8 us with orjson's numpy path, 10.8 us with '%.17g' and
+# 13.7 us with repr). That is the reason for the orjson dependency (docs/design.md).
+
+
+def _column(values: np.ndarray, nullable: bool = False) -> list[bytes]:
+    """Shortest round-trip JSON text of each float in a 1-D column (NaN -> null if allowed)."""
+    import orjson
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    if not nullable and not np.all(np.isfinite(v)):
+        raise ValueError("non-finite value in a setpoint column")
+    if v.size == 0:
+        return []
+    # orjson writes NaN as null; +0.0 turns -0.0 into 0.0 so that equal plans give equal bytes.
+    return orjson.dumps(v + 0.0, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+
+
+def _rows(values: np.ndarray) -> list[bytes]:
+    """Comma-joined text of each row of a 2-D float array."""
+    import orjson
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    if not np.all(np.isfinite(v)):
+        raise ValueError("non-finite value in a setpoint array")
+    if v.shape[0] == 0:
+        return []
+    return orjson.dumps(v + 0.0, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].split(b"],[")
+
+
+def json_strings(values) -> list[bytes]:
+    """JSON string literals for a column of Python strings (or None -> null)."""
+    cache: dict = {}
+    out = []
+    for s in values:
+        b = cache.get(s)
+        if b is None:
+            b = cache[s] = (b"null" if s is None else json.dumps(s).encode())
+        out.append(b)
+    return out
+
+
+class Message:
+    """Assembles one JSON object per sample from whole columns: a bytes template with one
+    ``%s`` per column, filled row by row."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.template: list[bytes] = []
+        self.columns: list[list[bytes]] = []
+
+    def _key(self, name: str) -> bytes:
+        return (b"," if self.template else b"{") + json.dumps(name).encode() + b":"
+
+    def literal(self, name: str, text: str):
+        """The same JSON text in every message."""
+        self.template.append(self._key(name) + text.replace("%", "%%").encode())
+        return self
+
+    def strings(self, name: str, values):
+        self.template.append(self._key(name) + b"%s")
+        self.columns.append(json_strings(values))
+        return self
+
+    def number(self, name: str, values, nullable: bool = False):
+        self.template.append(self._key(name) + b"%s")
+        self.columns.append(_column(values, nullable))
+        return self
+
+    def vector(self, name: str, values: np.ndarray):
+        v = np.asarray(values, dtype=float)
+        self.template.append(self._key(name) + b'{"x":%s,"y":%s,"z":%s}')
+        self.columns += [_column(v[:, 0]), _column(v[:, 1]), _column(v[:, 2])]
+        return self
+
+    def array(self, name: str, values: np.ndarray | None):
+        """A fixed-length numeric array per sample, or null for every sample (``None``)."""
+        if values is None:
+            return self.literal(name, "null")
+        self.template.append(self._key(name) + b"[%s]")
+        self.columns.append(_rows(values))
+        return self
+
+    def encode(self) -> list[bytes]:
+        template = b"".join(self.template) + b"}"
+        if not self.columns:
+            return [template.replace(b"%%", b"%")] * self.n
+        return [template % row for row in zip(*self.columns)]
+
+
+# --------------------------------------------------------------------------------------------
+# Writing
+
+
+@dataclass(frozen=True)
+class Attachment:
+    name: str
+    media_type: str
+    data: bytes
+
+
+class PlanWriter:
+    """Writes one plan. Use as a context manager over a temporary file; see :func:`atomic`."""
+
+    def __init__(self, stream, compression: str = "zstd", chunk_size: int = CHUNK_SIZE):
+        from mcap.writer import CompressionType, Writer
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}[compression]
+        self._w = Writer(stream, chunk_size=chunk_size, compression=comp)
+        self._w.start(profile="", library=LIBRARY)
+        self.channels: dict[str, int] = {}
+        for topic, schema in TOPICS.items():
+            sid = self._w.register_schema(name=schema["title"], encoding="jsonschema",
+                                          data=json.dumps(schema, sort_keys=True).encode())
+            self.channels[topic] = self._w.register_channel(topic=topic, message_encoding="json",
+                                                            schema_id=sid)
+
+    def register(self, topic: str, schema: dict):
+        sid = self._w.register_schema(name=schema["title"], encoding="jsonschema",
+                                      data=json.dumps(schema, sort_keys=True).encode())
+        self.channels[topic] = self._w.register_channel(topic=topic, message_encoding="json",
+                                                        schema_id=sid)
+
+    def write_rows(self, t_ns: np.ndarray, topics: list[tuple[str, list[bytes]]],
+                   extra: Iterable[tuple[int, str, bytes]] = ()):
+        """Write the messages of consecutive samples, interleaved in time order.
+
+        ``topics``: per topic its encoded messages, one per sample of ``t_ns``. ``extra``:
+        (time, topic, data) messages such as segments, written before samples at or after
+        their time."""
+        add = self._w.add_message
+        chans = [(self.channels[name], msgs) for name, msgs in topics]
+        pending = sorted(extra, key=lambda e: e[0])
+        k = 0
+        times = t_ns.tolist()
+        for i, t in enumerate(times):
+            while k < len(pending) and pending[k][0] <= t:
+                te, topic, data = pending[k]
+                add(self.channels[topic], te, data, te)
+                k += 1
+            for cid, msgs in chans:
+                add(cid, t, msgs[i], t)
+        for te, topic, data in pending[k:]:
+            add(self.channels[topic], te, data, te)
+
+    def finish(self, metadata: dict[str, str], attachments: list[Attachment], time_ns: int):
+        for a in attachments:
+            self._w.add_attachment(create_time=time_ns, log_time=time_ns, name=a.name,
+                                   media_type=a.media_type, data=a.data)
+        self._w.add_metadata("fastplan", metadata)
+        self._w.finish()
+
+
+class atomic:
+    """Write ``path`` atomically: a temporary file in the same directory, renamed over the target
+    only when complete (``os.replace``); on any error the temporary file is removed and the
+    target is untouched."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.tmp: Path | None = None
+        self.stream = None
+
+    def __enter__(self):
+        directory = self.path.parent if str(self.path.parent) else Path(".")
+        fd, name = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
+                                    dir=directory)
+        self.tmp = Path(name)
+        self.stream = os.fdopen(fd, "wb")
+        return self.stream
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            if exc_type is None:
+                self.stream.flush()
+                os.fsync(self.stream.fileno())
+            self.stream.close()
+            if exc_type is None:
+                os.chmod(self.tmp, 0o644)
+                os.replace(self.tmp, self.path)
+                self.tmp = None
+        finally:
+            if self.tmp is not None and self.tmp.exists():
+                self.tmp.unlink()
+        return False
