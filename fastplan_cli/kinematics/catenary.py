@@ -190,10 +190,49 @@ class Catenary:
         return np.arctan2(self.tower_vertical_force, self.horizontal_force) - np.arctan2(h, l)
 
 
-def _limit_step(H, dH):
-    """Shrink Newton steps that would take ``H`` below half its value: the equations are
-    singular at ``H = 0`` and the catenary flips there."""
-    return np.where(H + dH < 0.5 * H, -0.5 * H / np.minimum(dH, -1e-300), 1.0)
+def _broadcast(*args):
+    return np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in args))
+
+
+def _newton2(residual, jacobian, u, v, scale, floor, max_iter):
+    """Damped Newton for many independent 2x2 systems ``residual(u, v) = 0``.
+
+    ``jacobian(u, v)`` returns ``(ru_u, ru_v, rv_u, rv_v)``; ``scale`` (m) sets the tolerance,
+    ``_RTOL * scale``; ``floor(u, v, du, dv)`` gives the largest step fraction that keeps the
+    unknowns admissible (``H > 0`` or ``L0 > 0``). Steps are halved until the squared residual
+    drops (needed only far from the solution, for very deep or very soft ropes)."""
+    tol = _RTOL * scale
+    its = np.zeros(u.shape, dtype=int)
+    rx, rz = residual(u, v)
+    for it in range(max_iter + 1):
+        todo = np.maximum(np.abs(rx), np.abs(rz)) > tol
+        if not todo.any():
+            return u, v, its
+        if it == max_iter:
+            raise ArithmeticError(f"catenary: {int(todo.sum())} rope(s) did not converge in "
+                                  f"{max_iter} Newton iterations")
+        a, b, c, d = jacobian(u, v)
+        det = a * d - b * c
+        du = -(d * rx - b * rz) / det
+        dv = -(-c * rx + a * rz) / det
+        t = np.where(todo, floor(u, v, du, dv), 0.0)
+        merit = rx * rx + rz * rz
+        for _ in range(40):
+            nu, nv = u + t * du, v + t * dv
+            nx, nz = residual(nu, nv)
+            worse = todo & ~(nx * nx + nz * nz < merit)
+            if not worse.any():
+                break
+            t = np.where(worse, 0.5 * t, t)
+        u, v, rx, rz = nu, nv, nx, nz
+        its = its + todo
+    raise AssertionError("unreachable")
+
+
+def _keep_positive(x, dx):
+    """Largest step fraction (<= 1) that leaves ``x`` at least half its value: the equations are
+    singular at ``H = 0`` (the catenary flips) and meaningless at ``L0 <= 0``."""
+    return np.where(x + dx < 0.5 * x, -0.5 * x / np.minimum(dx, -1e-300), 1.0)
 
 
 def initial_forces(l, h, L0, w, EA):
@@ -201,9 +240,7 @@ def initial_forces(l, h, L0, w, EA):
     plus the parabolic arc excess ``w^2 l^2 c / (24 T^2)`` (Irvine Eq. 2.26 for an inclined
     span), solved for the mean tension ``T`` by a safeguarded scalar Newton, with ``V`` from the
     parabola (mean end slope = chord slope)."""
-    l, h, L0 = np.broadcast_arrays(*(np.asarray(x, float) for x in (l, h, L0)))
-    w = np.broadcast_to(np.asarray(w, float), l.shape)
-    EA = np.broadcast_to(np.asarray(EA, float), l.shape)
+    l, h, L0, w, EA = _broadcast(l, h, L0, w, EA)
     c = np.hypot(l, h)
     k = w * w * l * l * c / 24.0
     # f(T) = L0 (1 + T/EA) - c - k / T^2 increases and is concave in T, so Newton from the
@@ -222,66 +259,45 @@ def initial_forces(l, h, L0, w, EA):
 
 def solve_forces(l, h, L0, w, EA, max_iter: int = 60) -> Catenary:
     """End forces of ropes of unstrained length ``L0`` (m) hung between ends ``(l, h)`` (m):
-    2x2 Newton with the analytic Jacobian on Irvine's equations, all ropes at once.
+    damped 2x2 Newton with the analytic Jacobian on Irvine's equations, all ropes at once.
 
-    Raises ``ArithmeticError`` if a rope fails to converge in ``max_iter`` iterations (has not
-    happened for any l > 0, L0 > 0 we tried; see the tests)."""
-    l, h, L0 = np.broadcast_arrays(*(np.asarray(x, float) for x in (l, h, L0)))
-    w = np.broadcast_to(np.asarray(w, float), l.shape)
-    EA = np.broadcast_to(np.asarray(EA, float), l.shape)
+    Raises ``ArithmeticError`` if a rope fails to converge in ``max_iter`` iterations (none of
+    the l > 0, L0 > 0 ropes in the tests does)."""
+    l, h, L0, w, EA = _broadcast(l, h, L0, w, EA)
     H, V = initial_forces(l, h, L0, w, EA)
-    tol = _RTOL * np.hypot(l, h)
-    its = np.zeros(l.shape, dtype=int)
-    for it in range(max_iter + 1):
+
+    def residual(H, V):
         x, z = end_offsets(H, V, L0, w, EA)
-        rx, rz = x - l, z - h
-        todo = np.maximum(np.abs(rx), np.abs(rz)) > tol
-        if not todo.any():
-            break
-        if it == max_iter:
-            raise ArithmeticError(f"catenary: {int(todo.sum())} rope(s) did not converge in "
-                                  f"{max_iter} Newton iterations")
+        return x - l, z - h
+
+    def jacobian(H, V):
         lH, lV, _, hH, hV, _ = end_jacobian(H, V, L0, w, EA)
-        det = lH * hV - lV * hH
-        dH = -(hV * rx - lV * rz) / det
-        dV = -(-hH * rx + lH * rz) / det
-        t = _limit_step(H, dH)
-        H = np.where(todo, H + t * dH, H)
-        V = np.where(todo, V + t * dV, V)
-        its = its + todo
+        return lH, lV, hH, hV
+
+    H, V, its = _newton2(residual, jacobian, H, V, np.hypot(l, h),
+                         lambda H, V, dH, dV: _keep_positive(H, dH), max_iter)
     return Catenary(H, V, L0, w, EA, its)
 
 
 def solve_unstrained_length(l, h, H, w, EA, max_iter: int = 60) -> Catenary:
     """The unstrained length a winch must pay out so that a rope between ends ``(l, h)`` (m)
-    carries horizontal force ``H`` (N), and the cabin-end vertical force that results: 2x2 Newton
-    on ``(V, L0)``. (A full cabin-end force vector over-determines the rope: for given ends only
-    a one-parameter family of catenaries exists, so we take its horizontal component.)"""
-    l, h, H = np.broadcast_arrays(*(np.asarray(x, float) for x in (l, h, H)))
-    w = np.broadcast_to(np.asarray(w, float), l.shape)
-    EA = np.broadcast_to(np.asarray(EA, float), l.shape)
+    carries horizontal force ``H`` (N), and the cabin-end vertical force that results: damped
+    2x2 Newton on ``(V, L0)``, from the straight elastic rope. (A full cabin-end force vector
+    over-determines the rope: for given ends only a one-parameter family of catenaries exists,
+    so we take its horizontal component.)"""
+    l, h, H, w, EA = _broadcast(l, h, H, w, EA)
     c = np.hypot(l, h)
-    T = H * c / l
-    L0 = c / (1.0 + T / EA)
+    L0 = c / (1.0 + H * c / l / EA)
     V = H * h / l - 0.5 * w * L0
-    tol = _RTOL * c
-    its = np.zeros(l.shape, dtype=int)
-    for it in range(max_iter + 1):
+
+    def residual(V, L0):
         x, z = end_offsets(H, V, L0, w, EA)
-        rx, rz = x - l, z - h
-        todo = np.maximum(np.abs(rx), np.abs(rz)) > tol
-        if not todo.any():
-            break
-        if it == max_iter:
-            raise ArithmeticError(f"catenary: {int(todo.sum())} rope(s) did not converge in "
-                                  f"{max_iter} Newton iterations")
+        return x - l, z - h
+
+    def jacobian(V, L0):
         _, lV, lL, _, hV, hL = end_jacobian(H, V, L0, w, EA)
-        det = lV * hL - lL * hV
-        dV = -(hL * rx - lL * rz) / det
-        dL = -(-hV * rx + lV * rz) / det
-        # Keep L0 positive (it only approaches 0 for absurd forces).
-        t = np.where(L0 + dL < 0.5 * L0, -0.5 * L0 / np.minimum(dL, -1e-300), 1.0)
-        V = np.where(todo, V + t * dV, V)
-        L0 = np.where(todo, L0 + t * dL, L0)
-        its = its + todo
+        return lV, lL, hV, hL
+
+    V, L0, its = _newton2(residual, jacobian, V, L0, c,
+                          lambda V, L0, dV, dL: _keep_positive(L0, dL), max_iter)
     return Catenary(H, V, L0, w, EA, its)
