@@ -13,6 +13,8 @@ import yaml
 from .errors import Problem, RequestError
 
 MAX_FILE_BYTES = 1 << 20
+_STANDARD_TAGS = {f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null",
+                                                      "map", "seq", "timestamp")}
 
 
 def _mark(file: str, mark, field: str, message: str) -> Problem:
@@ -50,7 +52,7 @@ def load_nodes(data: bytes, file: str) -> yaml.Node:
             elif (isinstance(event, (yaml.ScalarEvent, yaml.MappingStartEvent,
                                      yaml.SequenceStartEvent))
                   and event.tag is not None and event.tag not in ("!", "?")
-                  and not event.tag.startswith("tag:yaml.org,2002:")):
+                  and event.tag not in _STANDARD_TAGS):
                 problems.append(_mark(file, event.start_mark, "", f"YAML tag {event.tag} is not "
                                       "allowed in a request; remove it"))
         if problems:

@@ -301,3 +301,60 @@ class atomic:
             if self.tmp is not None and self.tmp.exists():
                 self.tmp.unlink()
         return False
+
+
+# --------------------------------------------------------------------------------------------
+# The plan's topics
+
+
+def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
+    """Encode a :class:`~fastplan_cli.planner.Setpoints` chunk into the setpoint topics."""
+    n = sp.t_ns.size
+    feed = (Message(n).strings("segment", sp.segment).strings("observation", sp.observation)
+            .vector("position", sp.p).vector("velocity", sp.v).vector("acceleration", sp.a)
+            .vector("jerk", sp.j).vector("axis", sp.axis).number("tilt_azimuth", sp.tilt_azimuth)
+            .number("tilt", sp.tilt).number("torsion", sp.torsion)
+            .number("zenith_angle", sp.zenith_angle).number("ra", sp.ra, nullable=True)
+            .number("dec", sp.dec, nullable=True))
+    cable = (Message(n).vector("control_point", sp.control_point)
+             .vector("cabin_center", sp.cabin_center)
+             .number("cabin_tilt_azimuth", sp.cabin_tilt_azimuth)
+             .number("cabin_tilt", sp.cabin_tilt).array("cable_lengths", sp.cable[0])
+             .array("cable_rates", sp.cable[1]).array("cable_accels", sp.cable[2])
+             .array("cable_tensions", None))
+    ab = (Message(n).number("theta_a", sp.ab[0, :, 0]).number("theta_b", sp.ab[0, :, 1])
+          .number("rate_a", sp.ab[1, :, 0]).number("rate_b", sp.ab[1, :, 1])
+          .number("accel_a", sp.ab[2, :, 0]).number("accel_b", sp.ab[2, :, 1]))
+    mb = (Message(n).number("angle", sp.multibeam[0]).number("rate", sp.multibeam[1])
+          .number("accel", sp.multibeam[2]))
+    return [("/feed", feed.encode()), ("/cable_robot", cable.encode()),
+            ("/ab_rotator", ab.encode()), ("/multibeam", mb.encode())]
+
+
+def encode_segment(seg) -> bytes:
+    return json.dumps({"kind": seg.kind, "observation": seg.observation, "label": seg.label,
+                       "row": seg.row, "start_ns": seg.start_ns, "end_ns": seg.end_ns,
+                       "duration_s": seg.duration_s}, separators=(",", ":")).encode()
+
+
+def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
+               attachments: list[Attachment], check=None):
+    """Write a plan atomically. ``chunks`` yields setpoint chunks in time order; ``check`` is
+    called on each before it is written and may raise to abandon the file."""
+    segs = sorted(((s.start_ns, "/segments", encode_segment(s)) for s in plan.segments),
+                  key=lambda e: e[0])
+    first, _ = plan.grid()
+    with atomic(path) as stream:
+        w = PlanWriter(stream)
+        k = 0
+        for sp in chunks:
+            if check is not None:
+                check(sp)
+            last = int(sp.t_ns[-1])
+            due = []
+            while k < len(segs) and segs[k][0] <= last:
+                due.append(segs[k])
+                k += 1
+            w.write_rows(sp.t_ns, encode_setpoints(sp), due)
+        w.write_rows(np.zeros(0, dtype=np.int64), [], segs[k:])
+        w.finish(metadata, attachments, first)

@@ -213,7 +213,7 @@ def _check(value, root, file) -> list[Problem]:
         if previous is not None and obs.start_ns is not None:
             prev_end = previous.end_ns if previous.end_ns is not None else previous.start_ns
             if prev_end is not None and obs.start_ns < prev_end:
-                what = "overlaps" if (previous.start_ns or 0) < obs.start_ns else "starts before"
+                what = "starts before" if obs.start_ns < (previous.start_ns or 0) else "overlaps"
                 problems.append(Problem(file, w.line, w.column, f"observations[{i}].start",
                                         f"{obs.name!r} {what} {previous.name!r}; observations "
                                         f"must be listed in time order without overlap"))

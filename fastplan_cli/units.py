@@ -102,8 +102,15 @@ def parse_quantity(text: str, kind: str, ex: str | None = None) -> Quantity:
                             f"{_article(readable)} in {units}; write e.g. {ex!r}")
         raise UnitError(f"unknown unit {m.group('unit')!r} for {_article(readable)}; use one of "
                         f"{units}, e.g. {ex!r}")
-    number = Fraction(m.group("num"))
-    si = float(number) * table[unit]
+    num = m.group("num")
+    mant, _, exp = num.lower().partition("e")
+    if (exp and abs(int(exp)) > 400) or len(mant) > 40:
+        raise UnitError(f"{text!r} is not a plausible number; write e.g. {ex!r}")
+    number = Fraction(num)
+    try:
+        si = float(number) * table[unit]
+    except OverflowError:
+        si = math.inf
     if not math.isfinite(si):
         raise UnitError(f"{text!r} is not finite; write e.g. {ex!r}")
     return Quantity(si=si, number=number, unit=unit, factor=table[unit])

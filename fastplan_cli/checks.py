@@ -1,0 +1,87 @@
+"""Limits checked on the sampled output, every sample, every mechanism.
+
+The planner builds each segment to respect its limits; this module verifies that on what is
+actually written, and names the first violation: time, mechanism, quantity, value and bound.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Config
+
+SLACK = 1e-9   # relative allowance for floating-point rounding
+
+
+@dataclass(frozen=True)
+class Violation:
+    t_ns: int
+    observation: str
+    segment: str
+    mechanism: str
+    quantity: str
+    value: float
+    limit: float
+    unit: str
+    scale: float     # SI -> display unit
+
+    def message(self) -> str:
+        t = _dt.datetime.fromtimestamp(self.t_ns / 1e9, _dt.timezone.utc)
+        return (f"at {t.strftime('%Y-%m-%dT%H:%M:%S.%f')[:-3]}Z ({self.segment} of "
+                f"{self.observation!r}) the {self.mechanism} {self.quantity} is "
+                f"{self.value * self.scale:.6g} {self.unit}, beyond its limit of "
+                f"{self.limit * self.scale:.6g} {self.unit}")
+
+
+_DEG = 180.0 / math.pi
+
+
+def violations(sp, config: Config) -> list[Violation]:
+    """Every kind of limit exceeded in the setpoints ``sp``, the earliest sample of each."""
+    out: list[Violation] = []
+
+    def check(values: np.ndarray, limit, mechanism, quantity, unit, scale):
+        limit = np.broadcast_to(np.asarray(limit, dtype=float), values.shape)
+        bad = values > limit * (1 + SLACK) + 1e-15
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            out.append(Violation(int(sp.t_ns[i]), sp.observation[i], sp.segment[i], mechanism,
+                                 quantity, float(values[i]), float(limit[i]), unit, scale))
+
+    kinds = np.asarray(sp.limits)
+    fl = config.feed_limits
+    for name, lim_of in (("speed", lambda L: L.speed), ("acceleration", lambda L: L.acceleration),
+                         ("jerk", lambda L: L.jerk)):
+        lim = np.zeros(len(kinds))
+        for k, L in fl.items():
+            lim[kinds == k] = lim_of(L)
+        vec = {"speed": sp.v, "acceleration": sp.a, "jerk": sp.j}[name]
+        unit = {"speed": "mm/s", "acceleration": "mm/s^2", "jerk": "mm/s^3"}[name]
+        check(np.linalg.norm(vec, axis=1), lim, "feed", name, unit, 1e3)
+    check(sp.zenith_angle, config.max_zenith_angle, "feed", "zenith angle", "deg", _DEG)
+    cab = config.cabin
+    check(sp.cabin_tilt, cab.range, "cabin", "tilt", "deg", _DEG)
+    check(sp.cabin_omega[:, 0], cab.limits.speed, "cabin", "angular rate", "deg/s", _DEG)
+    check(sp.cabin_omega[:, 1], cab.limits.acceleration, "cabin", "angular acceleration",
+          "deg/s^2", _DEG)
+    check(sp.cabin_omega[:, 2], cab.limits.jerk, "cabin", "angular jerk", "deg/s^3", _DEG)
+    ab = config.ab_rotator
+    for axis, name in ((0, "A"), (1, "B")):
+        check(np.abs(sp.ab[0, :, axis]), ab.range, f"A-B rotator axis {name}", "angle", "deg",
+              _DEG)
+        check(np.abs(sp.ab[1, :, axis]), ab.limits.speed, f"A-B rotator axis {name}", "rate",
+              "deg/s", _DEG)
+        check(np.abs(sp.ab[2, :, axis]), ab.limits.acceleration, f"A-B rotator axis {name}",
+              "acceleration", "deg/s^2", _DEG)
+        check(np.abs(sp.ab[3, :, axis]), ab.limits.jerk, f"A-B rotator axis {name}", "jerk",
+              "deg/s^3", _DEG)
+    mb = config.multibeam
+    for k, (q, unit) in enumerate((("angle", "deg"), ("rate", "deg/s"),
+                                   ("acceleration", "deg/s^2"), ("jerk", "deg/s^3"))):
+        lim = (mb.range, mb.limits.speed, mb.limits.acceleration, mb.limits.jerk)[k]
+        check(np.abs(sp.multibeam[k]), lim, "multibeam", q, unit, _DEG)
+    return sorted(out, key=lambda v: v.t_ns)

@@ -1,0 +1,99 @@
+"""A plan is a sequence of contiguous segments with integer-ns bounds, each able to evaluate the
+feed's exact state (and the multibeam angle's) at any instant inside it.
+
+Time base: integer ns since the Unix epoch (UTC) at the edges; float seconds inside a segment's
+maths, measured from the segment's own start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class FeedState:
+    """Feed phase centre position (m) and its first three derivatives, each (N, 3)."""
+
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    j: np.ndarray
+
+
+@dataclass(frozen=True)
+class AngleState:
+    """A scalar mechanism angle (rad) and its derivatives, each (N,)."""
+
+    angle: np.ndarray
+    rate: np.ndarray
+    accel: np.ndarray
+    jerk: np.ndarray
+
+    @classmethod
+    def constant(cls, value: float, n: int) -> "AngleState":
+        z = np.zeros(n)
+        return cls(np.full(n, value), z, z, z)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One piece of the plan, valid on ``[start_ns, end_ns)``.
+
+    ``feed(t_ns)`` gives the feed's exact state; ``sky(t_ns)`` the ICRS (ra, dec) of the beam
+    centre on observing segments (else None); ``multibeam(t_ns)`` the multibeam angle state.
+    ``limits`` names the feed-limit set of the config that applies (observe, start, ...);
+    ``info`` carries what a reader of the plan wants to know (e.g. which mechanism set the
+    duration of a switch).
+    """
+
+    kind: str
+    observation: str
+    start_ns: int
+    end_ns: int
+    feed: Callable[[np.ndarray], FeedState]
+    multibeam: Callable[[np.ndarray], AngleState]
+    sky: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+    label: str | None = None
+    row: int | None = None
+    limits: str = "observe"
+    info: dict = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        return (self.end_ns - self.start_ns) / NS
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Segments in time order, contiguous, and the sample grid they are written on."""
+
+    segments: tuple[Segment, ...]
+    period_ns: int
+    metadata: dict
+
+    @property
+    def start_ns(self) -> int:
+        return self.segments[0].start_ns
+
+    @property
+    def end_ns(self) -> int:
+        return self.segments[-1].end_ns
+
+    def grid(self) -> tuple[int, int]:
+        """First sample instant and number of samples: whole multiples of the period since the
+        Unix epoch, from the first at or after the plan's start to the last at or before its
+        end."""
+        first = -(-self.start_ns // self.period_ns) * self.period_ns
+        last = (self.end_ns // self.period_ns) * self.period_ns
+        return first, max(0, (last - first) // self.period_ns + 1)
+
+    def segment_index(self, t_ns: np.ndarray) -> np.ndarray:
+        """Index of the segment of each instant; a boundary instant belongs to the later
+        segment, and the plan's end instant to the last."""
+        starts = np.array([s.start_ns for s in self.segments], dtype=np.int64)
+        return np.clip(np.searchsorted(starts, t_ns, side="right") - 1, 0, len(starts) - 1)

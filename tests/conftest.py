@@ -1,0 +1,20 @@
+"""Shared test setup: hypothesis profiles (``HYPOTHESIS_PROFILE=ci`` by default, ``full`` for
+the long fuzz runs), and no network for astropy."""
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+settings.register_profile("ci", max_examples=200, deadline=None, derandomize=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("full", max_examples=10_000, deadline=None, derandomize=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+try:
+    from astropy.utils import iers as _iers
+
+    _iers.conf.auto_download = False
+    _iers.conf.auto_max_age = None
+except ImportError:  # astropy is a test extra; tests that need it import it themselves
+    pass
