@@ -176,6 +176,18 @@ class Catenary:
         return h / l * x - z
 
     @property
+    def dip(self) -> np.ndarray:
+        """How far the rope's lowest point lies below the cabin anchor, m (0 when the rope
+        rises from the cabin, ``V >= 0``; its lowest point is where ``V + w s = 0``)."""
+        H, V, L0, w = self.horizontal_force, self.vertical_force, self.unstrained_length, \
+            self.weight
+        w_safe = np.where(w > 0.0, w, 1.0)
+        s_low = np.where((V < 0.0) & (w > 0.0), np.minimum(-V / w_safe, L0), 0.0)
+        s_low = np.where((V < 0.0) & (w == 0.0), L0, s_low)
+        _, z = end_offsets(H, V, s_low, w, self.stiffness)
+        return np.maximum(-z, 0.0)
+
+    @property
     def cabin_angle(self) -> np.ndarray:
         """Angle (rad) by which the rope leaves the cabin *below* the chord: chord elevation
         minus the elevation of the rope's tangent at the cabin end (> 0 for a sagging rope)."""

@@ -137,7 +137,8 @@ def _cable_spans(anchor_points, towers):
 def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
                      center_of_mass: np.ndarray, mass: float, rope: Rope = Rope(),
                      g: float = G_STANDARD, initial: Catenary | None = None,
-                     tol: float = 1e-10, max_iter: int = 30) -> CableStatics:
+                     tol: float = 1e-10, max_iter: int = 30,
+                     max_dip: float | None = 10.0) -> CableStatics:
     """Cabin equilibrium with six heavy elastic cables, all N samples at once.
 
     ``anchor_points`` (N, 6, 3), ``towers`` (6, 3), ``center_of_mass`` (N, 3) in m; ``mass`` in
@@ -151,8 +152,16 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
     from; by default each sample starts from the straight-cable tensions, with ``L0`` from the
     chord, the elastic strain and the parabolic arc excess. Converged when the balance is met to
     ``tol`` relative to the cabin weight (see :func:`relative_wrench_error`) and every rope's
-    ends to 1e-11 of its chord. Raises :class:`InfeasibleError` if a sample does not converge
-    or a rope would need ``H <= 0`` there (it would have to push).
+    ends to 1e-11 of its chord.
+
+    Raises :class:`InfeasibleError` if a sample does not converge (typically a cable would have
+    to push), or if a rope's lowest point lies more than ``max_dip`` (m; None: no check) below
+    its cabin anchor. Where the straight-cable balance needs a pushing cable, Newton can still
+    find a catenary "equilibrium" in which that rope hangs in a loop hundreds of metres deep
+    whose weight pulls the cabin down; it solves the equations but no winch would pay out such
+    a rope. With the default ropes and pose rule every rope rises from the cabin; ropes 2.5 times
+    heavier leave it nearly level and dip by up to about a metre. The 10 m default rejects the
+    loops, which dip by hundreds of metres, and is not a design limit.
     """
     r = np.asarray(anchor_points, float)
     com = np.asarray(center_of_mass, float)
@@ -196,9 +205,15 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
             break
         if it == max_iter:
             bad = np.flatnonzero(todo)
+            # The step limit keeps H > 0, so a sample whose balance needs a pushing cable
+            # ends up stuck with one H collapsing towards zero; say so.
+            slack = np.min(H[bad], axis=-1) < 1e-3 * weight
+            why = (f"a cable goes slack (would have to push) at {int(slack.sum())} of them; "
+                   "move the centre of mass or change the cabin tilt" if slack.any()
+                   else "raise max_iter or start from a nearby solution")
             raise InfeasibleError(
                 f"cable statics: the catenary balance did not converge in {max_iter} Newton "
-                f"iterations at {bad.size} sample(s), first at sample {bad[0]}",
+                f"iterations at {bad.size} sample(s), first at sample {bad[0]}; {why}",
                 mechanism="cables", quantity="catenary equilibrium")
         lH, lV, lL, hH, hV, hL = end_jacobian(H, V, L0, w, EA)
         det = lH * hV - lV * hH
@@ -217,12 +232,18 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
         H, V, L0 = H + t * dH, V + t * dV, L0 + t * dL
         its = its + todo
 
-    if np.any(H <= 0.0):
-        bad = np.flatnonzero(np.any(H <= 0.0, axis=-1))
-        raise InfeasibleError(
-            f"cable statics: a cable would have to push at {bad.size} sample(s), first at "
-            f"sample {bad[0]}", mechanism="cables", quantity="horizontal cable force")
     cat = Catenary(H, V, L0, np.full_like(H, w), np.full_like(H, EA), np.repeat(its[:, None], 6, 1))
+    if max_dip is not None:
+        dip = cat.dip
+        if np.any(dip > max_dip):
+            bad = np.flatnonzero(np.any(dip > max_dip, axis=-1))
+            raise InfeasibleError(
+                f"cable statics: at {bad.size} sample(s), first at sample {bad[0]}, a rope "
+                f"hangs {np.max(dip):.4g} m below its cabin anchor (limit {max_dip} m): the "
+                "balance there needs a slack loop of rope pulling the cabin down, because "
+                "straight cables would have to push; change the cabin tilt or the centre of "
+                "mass", mechanism="cables", quantity="rope dip below the cabin anchor",
+                value=float(np.max(dip)), limit=max_dip)
     forces = H[..., None] * e + V[..., None] * zhat
     residual = relative_wrench_error(cabin_wrench(r, com, forces, mass, g), r, com, mass, g)
     return CableStatics(
