@@ -187,3 +187,18 @@ def test_a_cable_that_must_push_is_reported():
     assert np.min(T) < 0
     with pytest.raises(statics.InfeasibleError):
         statics.catenary_statics(pose.anchor_points, g.towers, com, MASS)
+
+
+def test_sag_table_script_runs_quickly():
+    import pathlib
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "sag_table.py"
+    out = subprocess.run([sys.executable, str(script), "--quick"], capture_output=True,
+                         text=True, check=True).stdout
+    rows = [r for r in out.splitlines() if r[:4].strip().isdigit()]
+    assert len(rows) == 3
+    zenith = rows[0].split("|")
+    assert [float(x) for x in zenith[1].split()] == [123.6, 123.6]  # straight, kN
+    assert [float(x) for x in zenith[2].split()] == [157.1, 157.1]  # catenary at the cabin, kN
