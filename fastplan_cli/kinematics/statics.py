@@ -138,7 +138,7 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
                      center_of_mass: np.ndarray, mass: float, rope: Rope = Rope(),
                      g: float = G_STANDARD, initial: Catenary | None = None,
                      tol: float = 1e-10, max_iter: int = 30,
-                     max_dip: float | None = 10.0) -> CableStatics:
+                     max_dip: float | None = 10.0, strict: bool = True) -> CableStatics:
     """Cabin equilibrium with six heavy elastic cables, all N samples at once.
 
     ``anchor_points`` (N, 6, 3), ``towers`` (6, 3), ``center_of_mass`` (N, 3) in m; ``mass`` in
@@ -161,7 +161,8 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
     whose weight pulls the cabin down; it solves the equations but no winch would pay out such
     a rope. With the default ropes and pose rule every rope rises from the cabin; ropes 2.5 times
     heavier leave it nearly level and dip by up to about a metre. The 10 m default rejects the
-    loops, which dip by hundreds of metres, and is not a design limit.
+    loops, which dip by hundreds of metres, and is not a design limit. With ``strict=False``
+    nothing is raised: such samples come back as NaN (for exploring where poses fail).
     """
     r = np.asarray(anchor_points, float)
     com = np.asarray(center_of_mass, float)
@@ -193,6 +194,7 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
         L0 = np.array(initial.unstrained_length, float)
 
     its = np.zeros(n, dtype=int)
+    failed = np.zeros(n, dtype=bool)
     len_tol = 1e-11 * chord
     for it in range(max_iter + 1):
         x, z = end_offsets(H, V, L0, w, EA)
@@ -202,6 +204,9 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
         ok_len = np.all(np.maximum(np.abs(rx), np.abs(rz)) <= len_tol, axis=-1)
         todo = ~(ok_eq & ok_len)
         if not todo.any():
+            break
+        if it == max_iter and not strict:
+            failed = todo
             break
         if it == max_iter:
             bad = np.flatnonzero(todo)
@@ -235,7 +240,9 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
     cat = Catenary(H, V, L0, np.full_like(H, w), np.full_like(H, EA), np.repeat(its[:, None], 6, 1))
     if max_dip is not None:
         dip = cat.dip
-        if np.any(dip > max_dip):
+        if not strict:
+            failed |= np.any(dip > max_dip, axis=-1)
+        elif np.any(dip > max_dip):
             bad = np.flatnonzero(np.any(dip > max_dip, axis=-1))
             raise InfeasibleError(
                 f"cable statics: at {bad.size} sample(s), first at sample {bad[0]}, a rope "
@@ -244,6 +251,9 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
                 "straight cables would have to push; change the cabin tilt or the centre of "
                 "mass", mechanism="cables", quantity="rope dip below the cabin anchor",
                 value=float(np.max(dip)), limit=max_dip)
+    if failed.any():
+        H, V, L0 = (np.where(failed[:, None], np.nan, x) for x in (H, V, L0))
+        cat = Catenary(H, V, L0, cat.weight, cat.stiffness, cat.iterations)
     forces = H[..., None] * e + V[..., None] * zhat
     residual = relative_wrench_error(cabin_wrench(r, com, forces, mass, g), r, com, mass, g)
     return CableStatics(
@@ -252,3 +262,64 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
         arc_length=cat.arc_length, chord_length=chord, sag=cat.sag,
         cabin_angle=cat.cabin_angle, cabin_forces=forces, iterations=its,
         residual=residual, catenary=cat)
+
+
+def _soft_min(x, width):
+    """Smooth lower bound of the minimum over the last axis: ``-width log sum exp(-x/width)``
+    (below the true minimum by at most ``width log 6`` for six cables)."""
+    m = np.min(x, axis=-1, keepdims=True)
+    return m[..., 0] - width * np.log(np.sum(np.exp(-(x - m) / width), axis=-1))
+
+
+@dataclass(frozen=True)
+class TiltChoice:
+    """Result of :func:`optimal_cabin_tilt` for N feed positions."""
+
+    cabin_tilt: np.ndarray        # (N,) rad, about the feed's tilt axis
+    soft_min_tension: np.ndarray  # (N,) N, at that grid tilt
+    min_tension: np.ndarray       # (N,) N, smallest cabin-end catenary tension at that grid tilt
+    tilts: np.ndarray             # (K,) rad, the grid searched
+    soft_min_curve: np.ndarray    # (N, K) N, soft-min tension over the grid (NaN: infeasible)
+
+
+def optimal_cabin_tilt(p: np.ndarray, geometry, mass: float, rope: Rope = Rope(),
+                       com_offset: np.ndarray = np.zeros(3), g: float = G_STANDARD,
+                       tilts: np.ndarray = np.deg2rad(np.arange(0.0, 25.01, 0.5)),
+                       width: float = 5.0e3) -> TiltChoice:
+    """Cabin tilt (rad) that maximises the soft-min of the six catenary cabin-end tensions, for
+    feed positions ``p`` (N, 3), m, and a ``geometry`` (:class:`.chain.Geometry`).
+
+    Exploratory: the cabin tilts about the same horizontal axis as the feed (torsion 0, as in
+    the fraction rule), over the grid ``tilts`` (rad); the best grid point is refined by a
+    parabola through it and its neighbours (the tension fields are grid values). ``width`` (N)
+    sets how smooth the soft-min is. Poses where the balance fails (see
+    :func:`catenary_statics`) score NaN and are never chosen.
+    """
+    from .chain import feed_axis, inverse
+    from .rotations import rotation_from_vector
+
+    p = np.atleast_2d(np.asarray(p, float))
+    tilts = np.asarray(tilts, float)
+    n, k = p.shape[0], tilts.size
+    s = feed_axis(p)
+    zxs = np.stack([-s[:, 1], s[:, 0], np.zeros(n)], axis=-1)
+    norm = np.linalg.norm(zxs, axis=-1, keepdims=True)
+    # At the zenith the tilt axis is undefined; any horizontal axis will do (by symmetry).
+    axis = np.where(norm > 1e-12, zxs / np.where(norm > 1e-12, norm, 1.0), [[1.0, 0.0, 0.0]])
+    rv = (axis[:, None, :] * tilts[None, :, None]).reshape(-1, 3)
+    pose = inverse(np.repeat(p, k, axis=0), geometry, rotation_from_vector(rv))
+    com = center_of_mass(pose.cabin_center, pose.cabin_rotation, com_offset)
+    res = catenary_statics(pose.anchor_points, geometry.towers, com, mass, rope, g,
+                           strict=False)
+    curve = _soft_min(res.cabin_tension, width).reshape(n, k)
+    tmin = np.min(res.cabin_tension, axis=-1).reshape(n, k)
+    best = np.argmax(np.where(np.isnan(curve), -np.inf, curve), axis=-1)
+    rows = np.arange(n)
+    i = np.clip(best, 1, k - 2)
+    y0, y1, y2 = curve[rows, i - 1], curve[rows, i], curve[rows, i + 1]
+    den = y0 - 2 * y1 + y2
+    interior = (best == i) & np.isfinite(den) & (den < 0)
+    shift = np.where(interior, 0.5 * (y0 - y2) / np.where(interior, den, -1.0), 0.0)
+    tilt = tilts[best] + np.clip(shift, -0.5, 0.5) * (tilts[1] - tilts[0])
+    return TiltChoice(cabin_tilt=tilt, soft_min_tension=curve[rows, best],
+                      min_tension=tmin[rows, best], tilts=tilts, soft_min_curve=curve)

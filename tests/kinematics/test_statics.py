@@ -202,3 +202,17 @@ def test_sag_table_script_runs_quickly():
     zenith = rows[0].split("|")
     assert [float(x) for x in zenith[1].split()] == [123.6, 123.6]  # straight, kN
     assert [float(x) for x in zenith[2].split()] == [157.1, 157.1]  # catenary at the cabin, kN
+
+
+def test_optimal_cabin_tilt_beats_the_fraction_rule():
+    za = np.deg2rad([0.0, 20.0, 40.0])
+    s = directions(za, np.zeros(3))
+    g = geometry()
+    best = statics.optimal_cabin_tilt(-R_FOCAL * s, g, MASS)
+    assert best.cabin_tilt[0] == pytest.approx(0.0, abs=np.deg2rad(0.5))
+    assert np.all(np.diff(best.cabin_tilt) > 0)
+    assert np.all(best.cabin_tilt <= np.deg2rad(16.0))
+    pose, com, _ = cabin(s, g)
+    rule = statics.catenary_statics(pose.anchor_points, g.towers, com, MASS)
+    assert np.all(best.min_tension >= np.min(rule.cabin_tension, axis=-1) - 1.0)
+    assert np.all(np.isfinite(best.soft_min_tension))
