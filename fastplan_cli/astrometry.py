@@ -455,16 +455,17 @@ def _refract(tr: SiteFrame, xt, yt, zt):
 def _unrefract(tr: SiteFrame, az, zd_obs):
     """Inverse of :func:`_refract` for given observed az, zd: true horizon vector.
 
-    Fixed-point iteration on the forward model; each step shrinks the error by about the
-    refraction constant (3e-4), so four steps reach 1e-14 rad.
+    Fixed-point iteration on the forward model from ERFA atoiq's one-step inverse; each step
+    shrinks the error by about refa / cos^2(zd) (5e-4 at 40 deg, 0.04 at 85 deg).
     """
     ca, sa = np.cos(az), np.sin(az)
     zd = np.asarray(zd_obs, dtype=np.float64)
     if tr.refa == 0.0 and tr.refb == 0.0:
         sz = np.sin(zd)
         return -ca * sz, sa * sz, np.cos(zd)
-    zt = zd.copy()
-    for _ in range(5):
+    tz = np.tan(np.minimum(zd, math.acos(_SELMIN)))
+    zt = zd + (tr.refa + tr.refb * tz * tz) * tz
+    for _ in range(4):
         sz = np.sin(zt)
         xo, yo, zo = _refract(tr, -ca * sz, sa * sz, np.cos(zt))
         zt = zt + (zd - np.arctan2(np.hypot(xo, yo), zo))
@@ -490,8 +491,8 @@ def _node_astrom(t_ref_ns: int, half_s: float, n: int):
     nodes_ns = t_ref_ns + np.round(nodes_s * NS_PER_S).astype(np.int64)
     tt1, tt2 = _tt_jd(nodes_ns)
     astrom, _eo = erfa.apci13(tt1, tt2)
-    # The rounding to whole ns moves a node by < 0.5 ns; the series is fitted at the exact
-    # node times, an error below 1e-20 rad.
+    # Nodes are rounded to whole ns and the series is fitted as if at the exact abscissae:
+    # a shift below 0.5 ns, which moves the place by < 1e-19 rad.
     return (nodes_ns - t_ref_ns).astype(np.float64) / NS_PER_S, astrom
 
 
@@ -532,9 +533,10 @@ def observed_to_icrs(az, zd, t_ns, site: Site, eop: EarthOrientation,
 
     The inverse of :func:`observed` for a target without space motion (what ``erfa.atoc13``
     returns): ``ra`` 0..2pi, ``dec`` in rad, arrays of the broadcast shape. Refraction is
-    removed by iterating the forward model, so ``observed`` then ``observed_to_icrs`` closes to
-    below 1e-9 rad; ``atoc13``'s one-step refraction inverse differs by up to a few mas at
-    40 deg.
+    removed by iterating the forward model; the star-independent parameters are held per 10 s
+    bin of the span. ``observed`` then ``observed_to_icrs`` closes to about 0.02 mas;
+    ``atoc13``, whose refraction inverse is one step, differs by 0.1 mas at zd 50 deg and a
+    few mas at 60 deg.
     """
     az, zd, t = np.broadcast_arrays(np.asarray(az, np.float64), np.asarray(zd, np.float64),
                                     np.asarray(t_ns, dtype=np.int64))
@@ -570,20 +572,29 @@ def observed_to_icrs(az, zd, t_ns, site: Site, eop: EarthOrientation,
 _ASTROM_FIELDS = ("pmt", "eb", "eh", "em", "v", "bm1", "bpn")
 
 
+_ASTROM_STEP_S = 10.0
+"""Samples of :func:`observed_to_icrs` share the star-independent parameters of their 10 s
+bin: annual aberration moves a place by up to 2e-10 rad (0.04 mas) in 5 s."""
+
+
 def _astrom_per_sample(t_ref_ns: int, half_s: float, t_s: np.ndarray) -> np.ndarray:
-    """apci13 parameters at each sample, from a Chebyshev series through the node values."""
+    """apci13 parameters for each sample, from a Chebyshev series through the node values,
+    evaluated once per 10 s bin."""
     n = _chebyshev_degree(2.0 * half_s) + 1
     _nodes, node_astrom = _node_astrom(t_ref_ns, half_s, n)
     columns = [node_astrom[name].reshape(n, -1) for name in _ASTROM_FIELDS]
-    widths = [c.shape[1] for c in columns]
-    values = _chebyshev_fit(0.0, half_s, np.concatenate(columns, axis=1))(t_s)  # (k, N)
-    out = np.zeros(t_s.shape, dtype=node_astrom.dtype)
+    series = _chebyshev_fit(0.0, half_s, np.concatenate(columns, axis=1))
+    t_min = float(t_s.min())
+    bins = np.floor((t_s - t_min) / _ASTROM_STEP_S).astype(np.int64)
+    used, index = np.unique(bins, return_inverse=True)
+    values = series(t_min + (used + 0.5) * _ASTROM_STEP_S)  # (k, bins)
+    per_bin = np.zeros(used.shape, dtype=node_astrom.dtype)
     start = 0
-    for name, width in zip(_ASTROM_FIELDS, widths):
-        block = values[start:start + width].T
-        out[name] = block.reshape(out[name].shape)
+    for name, column in zip(_ASTROM_FIELDS, columns):
+        width = column.shape[1]
+        per_bin[name] = values[start:start + width].T.reshape(per_bin[name].shape)
         start += width
-    return out
+    return per_bin[index.ravel()]
 
 
 # ---------------------------------------------------------------------------------------------
