@@ -6,7 +6,7 @@ Time. Instants at the edges are integer nanoseconds since the Unix epoch, UTC (`
 The Unix count leaves out leap seconds, so a Unix instant is a UTC calendar date and time; it is
 turned into ERFA's two-part UTC quasi-Julian date in one place, :func:`utc_jd`, which also scales
 the day fraction on a day that ends in a leap second as ERFA expects. Inside the maths, time is
-float seconds from an epoch held as integer ns (``Track.t_ref_ns``).
+float seconds from an epoch held as integer ns (``SiteFrame.t_ref_ns``, the span's centre).
 
 Frames. Azimuth is measured from north through east; ``zd`` is the observed (topocentric,
 refracted when an :class:`Atmosphere` is given) zenith distance. The site frame of
@@ -19,8 +19,8 @@ The fast path splits ERFA's ``atco13`` (ICRS -> observed) in two:
    computed at Chebyshev nodes and represented as a Chebyshev series in time for each component
    of its unit vector. One global polynomial over the span has no node boundaries, so the fast
    path is C-infinity in time: finite differences for velocity, acceleration and jerk see no
-   kinks. The degree grows with the span (:func:`_chebyshev_degree`); the fit error is below
-   1e-11 rad.
+   kinks. The degree grows with the span (:func:`_chebyshev_degree`: 8 up to a day, 44 for
+   ten days); raising it by 20 changes the place by < 1e-15 rad, i.e. rounding.
 2. Fast part, per sample: the local Earth rotation angle is linear in time
    (``eral = ERA(t_ref) + along + omega * dt``, exactly what ``era00`` computes, as ERA is linear
    in UT1), then ``atioq``'s CIRS -> observed step re-implemented over numpy arrays: polar
@@ -38,8 +38,8 @@ The observation's Earth orientation (UT1-UTC, polar motion) is one fixed
 by 1 s unless the caller splits it there.
 
 The inverse, :func:`observed_to_icrs`, undoes the fast part exactly (refraction by fixed-point
-iteration on the forward model) and the slow part with ERFA's ``aticq`` fed with star-independent
-parameters interpolated per sample from the same Chebyshev machinery.
+iteration on the forward model) and the slow part with ERFA's ``aticq``, fed with the
+star-independent parameters from a Chebyshev series of ``apci13`` evaluated once per 10 s.
 
 References: ERFA/SOFA ``atco13``, ``apci13``, ``atciq``, ``apio13``, ``atioq``, ``atoiq``,
 ``aticq``, ``refco``, ``era00`` and the SOFA "Astrometry Tools" cookbook.
