@@ -82,25 +82,46 @@ def integrate(p0, v0, a0, durations, jerks):
     return p, v, a, vmin, vmax
 
 
-def bisect(f, lo, hi, n_iter: int = 64):
-    """Vectorised bisection for sign changes of ``f`` on brackets ``[lo, hi]``.
+def bisect(f, lo, hi, n_iter: int = 80, ftol=0.0):
+    """Vectorised bracketing root finder for sign changes of ``f`` on ``[lo, hi]``.
 
-    ``f`` maps an array of abscissae to values; each bracket must contain a sign change (or a
-    zero at an end). Bisection rather than a faster secant method because the functions searched
-    here are only piecewise smooth (their structure changes where a plateau appears).
+    Illinois-modified regula falsi with a plain bisection step every third iteration, so it
+    keeps bisection's guarantee on the only-piecewise-smooth functions searched here (their
+    structure changes where a plateau appears) while converging in about a dozen evaluations on
+    the smooth pieces. Each bracket must contain a sign change (or a zero at an end); iteration
+    stops for a bracket once ``|f| <= ftol`` or the bracket is a few ulp wide.
     """
     lo = np.array(lo, dtype=float)
     hi = np.array(hi, dtype=float)
     if lo.size == 0:
         return lo
     flo = f(lo)
-    for _ in range(n_iter):
+    fhi = f(hi)
+    ftol = np.broadcast_to(np.asarray(ftol, dtype=float), lo.shape)
+    res = np.where(np.abs(flo) <= np.abs(fhi), lo, hi)
+    done = (np.abs(flo) <= ftol) | (np.abs(fhi) <= ftol)
+    last = np.zeros(lo.shape, dtype=int)
+    for it in range(n_iter):
         mid = 0.5 * (lo + hi)
-        fm = f(mid)
-        left = np.sign(fm) == np.sign(flo)
-        lo = np.where(left, mid, lo)
-        flo = np.where(left, fm, flo)
-        hi = np.where(left, hi, mid)
-        if np.all(hi - lo <= 4e-16 * np.maximum(np.abs(hi), 1e-300)):
+        if it % 3 == 2:
+            x = mid
+        else:
+            den = fhi - flo
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x = np.where(den != 0.0, (lo * fhi - hi * flo) / den, mid)
+            x = np.where((x > lo) & (x < hi), x, mid)
+        fx = f(x)
+        res = np.where(done, res, x)
+        done = done | (np.abs(fx) <= ftol) | (hi - lo <= 4e-16 * np.maximum(np.abs(x), 1e-300))
+        if np.all(done):
             break
-    return 0.5 * (lo + hi)
+        left = np.sign(fx) == np.sign(flo)
+        # Illinois: when the same end is replaced twice running, halve the other end's value.
+        fhi = np.where(left & (last == 1), 0.5 * fhi, fhi)
+        flo = np.where(~left & (last == -1), 0.5 * flo, flo)
+        lo = np.where(left, x, lo)
+        flo = np.where(left, fx, flo)
+        hi = np.where(left, hi, x)
+        fhi = np.where(left, fhi, fx)
+        last = np.where(left, 1, -1)
+    return res

@@ -16,7 +16,7 @@ import numpy as np
 from fastplan_cli.motion._extremal import Arc, Problem, arc, breakpoints, family, theta_max
 from fastplan_cli.motion._kernel import bisect, integrate, velocity_change
 
-_GRID = 96
+_GRID = 40
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,8 @@ def bounds_at(cv: Curves, Ts):
     sg = cv.sg[k_seg]
     br = cv.br[k_seg]
     target = Ts[k_t]
-    theta = bisect(lambda th: family(c, th, sg, br)[0] - target, lo, hi)
+    theta = bisect(lambda th: family(c, th, sg, br)[0] - target, lo, hi,
+                   ftol=4e-16 * (1.0 + target))
     T_r, P_r, valid_r, d_r, j_r = family(c, theta, sg, br)
     U = np.full(n, -np.inf)
     L = np.full(n, np.inf)
@@ -139,7 +140,7 @@ def level_crossings(cv: Curves, dp: float):
         sg = cv.sg[k_seg]
         br = cv.br[k_seg]
         theta = bisect(lambda th: family(c, th, sg, br)[1] - dp, cv.theta[k_seg],
-                       cv.theta[k_seg + 1])
+                       cv.theta[k_seg + 1], ftol=1e-14 * (1.0 + abs(dp)))
         T_r, P_r, valid_r, d_r, j_r = family(c, theta, sg, br)
         for m in np.nonzero(valid_r)[0]:
             out.append((float(T_r[m]), Extremal(float(P_r[m]), d_r[m], j_r[m])))
