@@ -86,11 +86,12 @@ def fixed_duration(start: State, target: State, limits: Limits, duration_s: floa
         raise MotionError(f"{axis}: duration {duration_s!r} is not a finite number",
                           axis=axis, quantity="duration", value=None)
     dp = float(target.p) - float(start.p)
-    block, best, cv = _analyse(c, dp, axis)
+    block, edges, cv = _analyse(c, dp, axis)
     T = float(duration_s)
-    if abs(T - block.t_min) <= 1e-12 * (1 + T) and best is not None:
-        prof = Profile.from_phases(start, best.d, best.j, duration=T)
-        return AxisPlan(axis, prof, block, "optimal", "optimal")
+    for T_edge, e in edges.items():
+        if abs(T - T_edge) <= 1e-12 * (1 + T):
+            prof = Profile.from_phases(start, e.d, e.j, duration=T)
+            return AxisPlan(axis, prof, block, "optimal", "optimal")
     if not block.reachable(T, tol=0.0):
         raise _unreachable(axis, T, block)
     prof = _profile_at(cv, c, start, dp, T, axis, block)

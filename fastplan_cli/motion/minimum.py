@@ -73,7 +73,7 @@ def _tol_p(c: Problem, dp: float, T: float) -> float:
 
 
 def _analyse(c: Problem, dp: float, axis: str):
-    """Return (Block, optimal Extremal) for displacement ``dp``; raise if nothing reaches it."""
+    """Return (Block, {duration: Extremal at an interval end}, Curves) for displacement ``dp``."""
     cv = _reach.curves(c)
     if not np.isfinite(cv.t_star):
         raise MotionError(
@@ -118,10 +118,10 @@ def _analyse(c: Problem, dp: float, axis: str):
                 blocked[-1] = (blocked[-1][0], hi)
             else:
                 blocked.append((lo, hi))
-    best = ext[first]
-    if best is None or abs(best.P - dp) > _tol_p(c, dp, t_min):
-        best = None
-    return Block(t_min, tuple(blocked)), best, cv
+    # Profiles at the ends of the reachable intervals, where recomputing U(T) or L(T) at exactly
+    # that T would sit on the edge of a family's domain.
+    edges = {float(Tc[i]): ext[i] for i in range(first, n) if ext[i] is not None}
+    return Block(t_min, tuple(blocked)), edges, cv
 
 
 def reachable_durations(start: State, target: State, limits: Limits, *, axis: str = "axis") -> Block:
@@ -145,7 +145,8 @@ def min_time(start: State, target: State, limits: Limits, *, axis: str = "axis")
 
     c = _problem(start, target, limits, axis)
     dp = float(target.p) - float(start.p)
-    block, best, cv = _analyse(c, dp, axis)
+    block, edges, cv = _analyse(c, dp, axis)
+    best = edges.get(block.t_min)
     if best is not None:
         prof = Profile.from_phases(start, best.d, best.j, duration=block.t_min)
     else:
