@@ -18,31 +18,57 @@ from .errors import FastplanError, InfeasibleError, RequestError, UsageError
 EXIT_OK, EXIT_INFEASIBLE, EXIT_INVALID = 0, 1, 2
 
 
+def error_lines(exc: BaseException) -> tuple[int, list[str]]:
+    """The exit code and the one-line messages for an exception: the one place errors become
+    exit codes (``plan``, ``validate`` and each request of ``batch`` use it)."""
+    if isinstance(exc, RequestError):
+        return EXIT_INVALID, [p.format() for p in exc.problems]
+    if isinstance(exc, UsageError):
+        return EXIT_INVALID, [f"error: {exc}"]
+    if isinstance(exc, InfeasibleError):
+        return EXIT_INFEASIBLE, [f"error: infeasible: {exc}"]
+    if isinstance(exc, FastplanError):
+        return EXIT_INFEASIBLE, [f"error: {exc}"]
+    if isinstance(exc, KeyboardInterrupt):
+        return 130, ["error: interrupted; no output written"]
+    if isinstance(exc, OSError):
+        return EXIT_INFEASIBLE, [f"error: {exc.filename or ''}: {exc.strerror or exc}"]
+    return 3, [f"error: internal error: {type(exc).__name__}: {exc} (run with --debug for "
+               "the traceback, and please report it)"]
+
+
 def _fail(exc: BaseException, debug: bool) -> int:
     if debug:
         traceback.print_exception(exc, file=sys.stderr)
-    if isinstance(exc, RequestError):
-        for p in exc.problems:
-            click.echo(p.format(), err=True)
-        return EXIT_INVALID
-    if isinstance(exc, UsageError):
-        click.echo(f"error: {exc}", err=True)
-        return EXIT_INVALID
-    if isinstance(exc, InfeasibleError):
-        click.echo(f"error: infeasible: {exc}", err=True)
-        return EXIT_INFEASIBLE
-    if isinstance(exc, FastplanError):
-        click.echo(f"error: {exc}", err=True)
-        return EXIT_INFEASIBLE
-    if isinstance(exc, KeyboardInterrupt):
-        click.echo("error: interrupted; no output written", err=True)
-        return 130
-    if isinstance(exc, OSError):
-        click.echo(f"error: {exc.filename or ''}: {exc.strerror or exc}", err=True)
-        return EXIT_INFEASIBLE
-    click.echo(f"error: internal error: {type(exc).__name__}: {exc} (run with --debug for "
-               "the traceback, and please report it)", err=True)
-    return 3
+    code, lines = error_lines(exc)
+    for line in lines:
+        click.echo(line, err=True)
+    return code
+
+
+def _guard(ctx, fn, *args, **kwargs):
+    """Call ``fn``; on an exception print its lines and exit with its code."""
+    try:
+        return fn(*args, **kwargs)
+    except BaseException as exc:  # noqa: BLE001 - the one place errors become exit codes
+        if isinstance(exc, SystemExit):
+            raise
+        ctx.exit(_fail(exc, ctx.obj["debug"]))
+
+
+def _verbosity(f):
+    f = click.option("-v", "--verbose", is_flag=True, help="Say more on stderr.")(f)
+    return click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")(f)
+
+
+def _planning_options(f):
+    f = click.option("--iers", "iers_file", type=click.Path(dir_okay=False, path_type=Path),
+                     default=None, help="IERS finals2000A table for UT1-UTC and polar "
+                     "motion.")(f)
+    f = click.option("--rate-hz", type=float, default=None, help="Setpoint rate; overrides "
+                     "the request's and the config's.")(f)
+    return click.option("--config", default=None, help="Config name (fast) or file; "
+                        "overrides the request's.")(f)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -59,60 +85,325 @@ def main(ctx, debug):
     ctx.obj = {"debug": debug}
 
 
+def _check_limits(sp, config):
+    """Raise InfeasibleError for the earliest limit exceeded in the setpoints ``sp``."""
+    from .checks import violations
+    bad = violations(sp, config)
+    if bad:
+        v = bad[0]
+        raise InfeasibleError(v.message(), observation=v.observation, mechanism=v.mechanism,
+                              quantity=v.quantity, value=v.value, limit=v.limit)
+
+
 def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float | None,
              iers_file: Path | None) -> dict:
     """Parse, plan, check and write; returns a summary. Raises FastplanError subclasses."""
     from . import planner
-    from .checks import violations
     from .mcap_io import Attachment, write_plan
     from .request import read_request
 
     request = read_request(request_path)
     options = planner.Options(config=config, rate_hz=rate_hz, iers=iers_file)
     plan, res = planner.build_plan(request, options)
-
-    def check(sp):
-        bad = violations(sp, res.config)
-        if bad:
-            v = bad[0]
-            raise InfeasibleError(v.message(), observation=v.observation,
-                                  mechanism=v.mechanism, quantity=v.quantity, value=v.value,
-                                  limit=v.limit)
-
     attachments = [Attachment("request.yaml", "application/yaml", request.raw),
                    Attachment("config.json", "application/json", res.config.json_bytes())]
-    write_plan(out, plan, planner.chunks(plan, res.config), plan.metadata, attachments, check)
+    write_plan(out, plan, planner.chunks(plan, res.config), plan.metadata, attachments,
+               lambda sp: _check_limits(sp, res.config))
     first, n = plan.grid()
     return {"samples": n, "start_ns": plan.start_ns, "end_ns": plan.end_ns}
+
+
+VALIDATE_CHECK_PERIOD_NS = 1_000_000_000
+
+
+def run_validate(request_path: Path, config: str | None, rate_hz: float | None,
+                 iers_file: Path | None, full: bool = False) -> dict:
+    """Everything ``plan`` checks, without writing: parse, ``planner.build_plan`` (which checks
+    feasibility, e.g. the zenith-angle limit) and the sampled limit checks, on every sample when
+    ``full``, else on a coarse grid (every whole second, or every sample if the rate is slower;
+    the plan's first and last samples always). Raises FastplanError subclasses."""
+    import numpy as np
+
+    from . import planner
+    from .request import read_request
+
+    request = read_request(request_path)
+    options = planner.Options(config=config, rate_hz=rate_hz, iers=iers_file)
+    plan, res = planner.build_plan(request, options)
+    first, n = plan.grid()
+    if full:
+        for sp in planner.chunks(plan, res.config):
+            _check_limits(sp, res.config)
+        checked = n
+    else:
+        step = max(1, VALIDATE_CHECK_PERIOD_NS // plan.period_ns)
+        k = np.unique(np.append(np.arange(0, n, step, dtype=np.int64), n - 1)) if n else \
+            np.zeros(0, dtype=np.int64)
+        for k0 in range(0, k.size, planner.CHUNK_SAMPLES):
+            part = k[k0:k0 + planner.CHUNK_SAMPLES]
+            _check_limits(planner.setpoints(plan, res.config, first + part * plan.period_ns),
+                          res.config)
+        checked = int(k.size)
+    return {"samples": n, "checked": checked, "start_ns": plan.start_ns, "end_ns": plan.end_ns}
 
 
 @main.command("plan")
 @click.argument("request", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False,
               path_type=Path), help="Output MCAP file (written atomically).")
-@click.option("--config", default=None, help="Config name (fast) or file; overrides the "
-              "request's.")
-@click.option("--rate-hz", type=float, default=None, help="Setpoint rate; overrides the "
-              "request's and the config's.")
-@click.option("--iers", "iers_file", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="IERS finals2000A table for UT1-UTC and polar motion.")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@_planning_options
+@_verbosity
 @click.pass_context
-def plan_cmd(ctx, request, out, config, rate_hz, iers_file, quiet):
+def plan_cmd(ctx, request, out, config, rate_hz, iers_file, quiet, verbose):
     """Plan REQUEST into an MCAP file of timed setpoints.
 
     \b
     Example:
       fastplan plan configs/requests/crab-track.yaml -o crab.mcap
     """
-    try:
-        summary = run_plan(request, out, config, rate_hz, iers_file)
-    except BaseException as exc:  # noqa: BLE001 - the one place errors become exit codes
-        if isinstance(exc, SystemExit):
-            raise
-        ctx.exit(_fail(exc, ctx.obj["debug"]))
+    import time
+    t0 = time.perf_counter()
+    summary = _guard(ctx, run_plan, request, out, config, rate_hz, iers_file)
     if not quiet:
         click.echo(f"wrote {out} ({summary['samples']} samples per topic)", err=True)
+        if verbose:
+            from .inspect import utc
+            click.echo(f"planned {utc(summary['start_ns'])} to {utc(summary['end_ns'])} in "
+                       f"{time.perf_counter() - t0:.2f} s", err=True)
+
+
+@main.command("validate")
+@click.argument("requests", nargs=-1, required=True,
+                type=click.Path(dir_okay=False, path_type=Path))
+@_planning_options
+@click.option("--full", is_flag=True, help="Check the limits at every sample, as plan does "
+              "(as slow as planning); default: once a second.")
+@_verbosity
+@click.pass_context
+def validate_cmd(ctx, requests, config, rate_hz, iers_file, full, quiet, verbose):
+    """Check REQUEST files as plan would, without writing anything.
+
+    Same messages and exit codes as plan (0 valid, 1 infeasible, 2 invalid; with several
+    files the largest). The per-sample limit checks run once a second of plan time unless
+    --full, so a violation shorter than that is reported only by plan or --full.
+
+    \b
+    Example:
+      fastplan validate configs/requests/*.yaml
+    """
+    worst = EXIT_OK
+    for path in requests:
+        try:
+            summary = run_validate(path, config, rate_hz, iers_file, full)
+        except Exception as exc:  # noqa: BLE001 - mapped to exit codes in one place
+            worst = max(worst, _fail(exc, ctx.obj["debug"]))
+            continue
+        if not quiet:
+            extra = f", limits checked at {summary['checked']}" if verbose else ""
+            click.echo(f"ok: {path} ({summary['samples']} samples per topic{extra})", err=True)
+    ctx.exit(worst)
+
+
+@main.command("batch")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--out-dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Directory of the plans (created if missing; locked while planning).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes [default: the number of CPUs].")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary on stdout.")
+@click.option("--force", is_flag=True, help="Replan even requests whose plan is up to date.")
+@_planning_options
+@_verbosity
+@click.pass_context
+def batch_cmd(ctx, inputs, out_dir, jobs, as_json, force, config, rate_hz, iers_file, quiet,
+              verbose):
+    """Plan every request in INPUT files and directories into --out-dir.
+
+    A request file becomes OUT_DIR/<stem>.mcap; a request found in a directory (*.yaml,
+    *.yml, recursively) keeps its relative path. Requests run in parallel; one failure does not
+    stop the others. A plan whose metadata records the same request, config, version and rate
+    is skipped as up to date unless --force. Exit 0 when all succeed, 1 when any failed, 2 for
+    usage errors (including another batch holding OUT_DIR/.fastplan.lock).
+
+    \b
+    Example:
+      fastplan batch tonight/ --out-dir plans/ --jobs 4 --json > plans/summary.json
+    """
+    import functools
+    import json
+    import os
+    import time
+
+    from . import batch
+
+    t0 = time.perf_counter()
+    found = _guard(ctx, batch.discover, inputs, out_dir)
+    task = functools.partial(_batch_task, force=force, config=config, rate_hz=rate_hz,
+                             iers_file=iers_file)
+    workers = jobs or os.cpu_count() or 1
+
+    def run():
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with batch.DirLock(out_dir):
+            show_bar = not quiet and sys.stderr.isatty()
+            if not show_bar:
+                return batch.run(found, task, workers)
+            with click.progressbar(length=len(found), label="planning", file=sys.stderr,
+                                   show_pos=True) as bar:
+                return batch.run(found, task, workers, on_done=lambda r: bar.update(1))
+
+    results = _guard(ctx, run)
+    wall = time.perf_counter() - t0
+    if as_json:
+        click.echo(json.dumps(batch.summary_json(results, out_dir, wall), indent=2))
+    if not quiet:
+        for line in batch.summary_text(results, wall, verbose):
+            click.echo(line, err=True)
+    ctx.exit(batch.exit_code(results))
+
+
+def _batch_task(job, force: bool, config: str | None, rate_hz: float | None,
+                iers_file: Path | None):
+    """Plan one request of a batch (in a worker process); never raises for a failed
+    request."""
+    import time
+
+    from . import __version__, batch
+    from .reader import read_metadata
+
+    t0 = time.perf_counter()
+    try:
+        if not force:
+            recorded = read_metadata(job.output)
+            if recorded is not None:
+                from . import planner
+                from .request import read_request
+                request = read_request(job.input)
+                res = planner.resolve(request, planner.Options(config, rate_hz, iers_file))
+                expected = {"request_sha256": request.sha256,
+                            "config_sha256": res.config.sha256(), "version": __version__,
+                            "rate_hz": repr(res.rate_hz)}
+                if batch.up_to_date(recorded, expected):
+                    return batch.Result(str(job.input), str(job.output), batch.UP_TO_DATE,
+                                        EXIT_OK, wall_s=time.perf_counter() - t0)
+        summary = run_plan(job.input, job.output, config, rate_hz, iers_file)
+    except Exception as exc:  # noqa: BLE001 - mapped to exit codes in one place
+        code, lines = error_lines(exc)
+        return batch.Result(str(job.input), str(job.output), batch.FAILED, code,
+                            "\n".join(lines), wall_s=time.perf_counter() - t0)
+    return batch.Result(str(job.input), str(job.output), batch.PLANNED, EXIT_OK, None,
+                        summary["start_ns"], summary["end_ns"], time.perf_counter() - t0)
+
+
+@main.command("info")
+@click.argument("plan", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON (SI units, "
+              "rad, ns).")
+@_verbosity
+@click.pass_context
+def info_cmd(ctx, plan, as_json, quiet, verbose):
+    """Summarise a plan: observations, segments, efficiency, peaks against limits.
+
+    \b
+    Example:
+      fastplan info crab.mcap
+      fastplan info crab.mcap --json | jq .feed
+    """
+    import json
+
+    from .inspect import format_summary, summary
+    from .reader import read_plan
+
+    info = summary(_guard(ctx, read_plan, plan))
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+    elif not quiet:
+        click.echo(format_summary(info))
+
+
+@main.command("diff")
+@click.argument("a", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("b", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--atol", type=click.FloatRange(min=0), default=1e-9, show_default=True,
+              help="Absolute tolerance, in each field's SI unit (m, rad, m/s, ...).")
+@click.option("--rtol", type=click.FloatRange(min=0), default=1e-9, show_default=True,
+              help="Relative tolerance: |a-b| <= atol + rtol max(|a|, |b|).")
+@click.option("--ignore-version", is_flag=True, help="Ignore the version fields of the "
+              "metadata (version, numpy/pyerfa/mcap_version) and the header's library.")
+@_verbosity
+@click.pass_context
+def diff_cmd(ctx, a, b, atol, rtol, ignore_version, quiet, verbose):
+    """Compare two plans (golden-file test): exit 0 if equal within tolerance, else 1.
+
+    Compares every topic's message count, times and values, the metadata and the
+    attachments; the report names, per topic, the first differing messages and the largest
+    difference per field.
+
+    \b
+    Example:
+      fastplan diff golden/crab.mcap crab.mcap --atol 1e-9 --ignore-version
+    """
+    from .inspect import diff, format_diff
+    from .reader import read_plan
+
+    pa = _guard(ctx, read_plan, a)
+    pb = _guard(ctx, read_plan, b)
+    report = diff(pa, pb, atol, rtol, ignore_version)
+    if not report.equal:
+        if not quiet:
+            click.echo(format_diff(report))
+        ctx.exit(EXIT_INFEASIBLE)
+    if verbose:
+        click.echo(format_diff(report))
+
+
+@main.command("plot")
+@click.argument("plan", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False,
+              path_type=Path), help="Image file (.png, .pdf, .svg).")
+@click.option("--what", type=click.Choice(["feed", "cables", "rotator", "all"]),
+              default="all", show_default=True, help="Which figure.")
+@_verbosity
+@click.pass_context
+def plot_cmd(ctx, plan, out, what, quiet, verbose):
+    """Draw a plan: feed speed and acceleration, cable rates, A-B angles, the feed's track.
+
+    Needs matplotlib: pip install 'fastplan[plot]'.
+
+    \b
+    Example:
+      fastplan plot crab.mcap -o crab.png --what feed
+    """
+    from . import plot
+    from .reader import read_plan
+
+    _guard(ctx, plot._pyplot)
+    _guard(ctx, plot.plot, _guard(ctx, read_plan, plan), out, what)
+    if not quiet:
+        click.echo(f"wrote {out}", err=True)
+
+
+def request_schema() -> dict:
+    """The JSON Schema of the request format (for editors)."""
+    from .request import REQUEST_SPEC
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
+            "title": "fastplan observation request, version 1",
+            **REQUEST_SPEC.json_schema()}
+
+
+@main.command("schema")
+@click.pass_context
+def schema_cmd(ctx):
+    """Print the JSON Schema of the request format, for editors that validate YAML.
+
+    \b
+    Example:
+      fastplan schema > fastplan-request.schema.json
+      # then, first line of a request, for yaml-language-server:
+      # yaml-language-server: $schema=fastplan-request.schema.json
+    """
+    import json
+    click.echo(json.dumps(request_schema(), indent=2))
 
 
 def _examples() -> dict[str, bytes]:

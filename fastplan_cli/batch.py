@@ -1,0 +1,202 @@
+"""Planning many requests at once (``fastplan batch``): finding the requests, mapping them to
+outputs, the lock on the output directory, running them in worker processes, and the summary.
+
+Part of the command-line edge (it lists directories and takes a lock); the planning itself is
+the ``task`` the CLI passes in, a picklable callable ``task(job) -> Result`` that never raises
+for a failed request. One failure never stops the others.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+from .errors import UsageError
+
+LOCK_NAME = ".fastplan.lock"
+PATTERNS = ("*.yaml", "*.yml")
+
+PLANNED, UP_TO_DATE, FAILED = "planned", "up-to-date", "failed"
+
+
+@dataclass(frozen=True)
+class Job:
+    input: Path
+    output: Path
+
+
+@dataclass(frozen=True)
+class Result:
+    """The outcome of one job. ``exit_code`` is what ``fastplan plan`` would have returned;
+    ``error`` its message (lines joined by newlines); ``start_ns``/``end_ns`` the planned span;
+    ``wall_s`` the time spent on the job."""
+
+    input: str
+    output: str
+    status: str                     # planned | up-to-date | failed
+    exit_code: int
+    error: str | None = None
+    start_ns: int | None = None
+    end_ns: int | None = None
+    wall_s: float = 0.0
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["duration_s"] = ((self.end_ns - self.start_ns) / 1e9
+                           if self.start_ns is not None and self.end_ns is not None else None)
+        return d
+
+
+def _requests_in(directory: Path) -> list[Path]:
+    found = set()
+    for pattern in PATTERNS:
+        for p in directory.rglob(pattern):
+            rel = p.relative_to(directory)
+            if p.is_file() and not any(part.startswith(".") for part in rel.parts):
+                found.add(p)
+    return sorted(found)
+
+
+def discover(inputs: Iterable[Path], out_dir: Path) -> list[Job]:
+    """One job per request: a file INPUT plans to ``out_dir/<stem>.mcap``, a request found in a
+    directory INPUT to the same relative path under ``out_dir``. Raises :class:`UsageError`
+    for a missing input, for no requests at all, and for two inputs that would write the same
+    output."""
+    jobs: list[Job] = []
+    for raw in inputs:
+        p = Path(raw)
+        if p.is_dir():
+            for f in _requests_in(p):
+                jobs.append(Job(f, out_dir / f.relative_to(p).with_suffix(".mcap")))
+        elif p.is_file():
+            jobs.append(Job(p, out_dir / (p.stem + ".mcap")))
+        else:
+            raise UsageError(f"{p}: no such request file or directory")
+    unique: dict[Path, Job] = {}
+    for job in jobs:
+        key = Path(os.path.abspath(job.output))
+        other = unique.get(key)
+        if other is None:
+            unique[key] = job
+        elif Path(os.path.abspath(other.input)) != Path(os.path.abspath(job.input)):
+            raise UsageError(f"{other.input} and {job.input} would both write {job.output}; "
+                             "rename one or plan them into different --out-dir")
+    if not unique:
+        raise UsageError(f"no requests ({' or '.join(PATTERNS)}) found in "
+                         f"{' '.join(str(i) for i in inputs)}")
+    return list(unique.values())
+
+
+def up_to_date(recorded: dict | None, expected: dict) -> bool:
+    """Whether an output's metadata (``recorded``; None if there is no readable output)
+    records the same inputs as ``expected`` (request_sha256, config_sha256, version and
+    whatever else the caller includes, e.g. rate_hz)."""
+    return recorded is not None and all(recorded.get(k) == v for k, v in expected.items())
+
+
+class DirLock:
+    """An exclusive, non-blocking ``flock`` on ``DIR/.fastplan.lock`` for the duration of a
+    batch, so that overlapping runs (cron) never plan into the same directory at once. The
+    file is left in place: removing it would let a third run lock a different inode."""
+
+    def __init__(self, directory: Path):
+        self.path = Path(directory) / LOCK_NAME
+        self.fd: int | None = None
+
+    def __enter__(self):
+        import fcntl
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise UsageError(f"another batch holds {self.path}; try again when it has "
+                             "finished") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc):
+        import fcntl
+        if self.fd is not None:
+            fcntl.flock(self.fd, fcntl.LOCK_UN)
+            os.close(self.fd)
+            self.fd = None
+        return False
+
+
+def _guarded(task: Callable[[Job], Result], job: Job) -> Result:
+    """Run ``task`` and turn anything it lets escape into a failed result (exit 3)."""
+    t0 = time.perf_counter()
+    try:
+        return task(job)
+    except Exception as exc:  # noqa: BLE001 - one failure never stops the batch
+        return Result(str(job.input), str(job.output), FAILED, 3,
+                      f"error: internal error: {type(exc).__name__}: {exc}",
+                      wall_s=time.perf_counter() - t0)
+
+
+def run(jobs: list[Job], task: Callable[[Job], Result], workers: int = 1,
+        on_done: Callable[[Result], None] | None = None) -> list[Result]:
+    """Run every job, ``workers`` at a time in separate processes (in this process when 1),
+    and return the results in the order of ``jobs``. ``on_done`` is called in this process
+    as each job finishes (for progress)."""
+    for d in sorted({j.output.parent for j in jobs}):
+        d.mkdir(parents=True, exist_ok=True)
+    results: dict[int, Result] = {}
+    if workers <= 1 or len(jobs) == 1:
+        for i, job in enumerate(jobs):
+            results[i] = _guarded(task, job)
+            if on_done:
+                on_done(results[i])
+        return [results[i] for i in range(len(jobs))]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    # fork: the workers inherit the imported planner (numpy, erfa, the config) instead of
+    # importing it again, which costs about as much as planning a short request.
+    method = "fork" if "fork" in mp.get_all_start_methods() else None
+    ctx = mp.get_context(method)
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+        futures = {pool.submit(_guarded, task, job): i for i, job in enumerate(jobs)}
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                results[i] = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a worker died (e.g. out of memory)
+                job = jobs[i]
+                results[i] = Result(str(job.input), str(job.output), FAILED, 3,
+                                    f"error: worker failed: {type(exc).__name__}: {exc}")
+            if on_done:
+                on_done(results[i])
+    return [results[i] for i in range(len(jobs))]
+
+
+def exit_code(results: list[Result]) -> int:
+    """0 when every request was planned or up to date, 1 when any failed."""
+    return 1 if any(r.status == FAILED for r in results) else 0
+
+
+def summary_json(results: list[Result], out_dir: Path, wall_s: float) -> dict:
+    counts = {s: sum(r.status == s for r in results) for s in (PLANNED, UP_TO_DATE, FAILED)}
+    return {"out_dir": str(out_dir), "exit_code": exit_code(results), "counts": counts,
+            "wall_s": wall_s, "results": [r.to_json() for r in results]}
+
+
+def summary_text(results: list[Result], wall_s: float, verbose: bool = False) -> list[str]:
+    """Lines for people: each failure with its message (each planned or skipped request too
+    when ``verbose``), then one count line."""
+    lines = []
+    for r in results:
+        if r.status == FAILED:
+            lines.append(f"failed: {r.input}")
+            lines += [f"  {m}" for m in (r.error or "").splitlines()]
+        elif verbose:
+            lines.append(f"{r.status}: {r.input} -> {r.output} ({r.wall_s:.2f} s)")
+    n = {s: sum(r.status == s for r in results) for s in (PLANNED, UP_TO_DATE, FAILED)}
+    lines.append(f"batch: {n[PLANNED]} planned, {n[UP_TO_DATE]} up to date, {n[FAILED]} "
+                 f"failed, of {len(results)} in {wall_s:.1f} s")
+    return lines

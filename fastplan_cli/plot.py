@@ -1,0 +1,145 @@
+"""Figures of a plan in the spirit of Figs. 16-17 of Yao et al. (2020): the feed's speed and
+acceleration against time with the segments shaded, the cables' length rates and
+accelerations, the A-B rotator angles, and the feed's track on the focal cap seen from above.
+
+matplotlib is the optional extra ``plot`` and is imported only here, with the Agg backend.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import UsageError
+
+VIEWS = ("feed", "cables", "rotator", "all")
+INSTALL_HINT = "plotting needs matplotlib; install it with: pip install 'fastplan[plot]'"
+
+_SHADE = {"observe": "#d9ead3", "start": "#fce5cd", "termination": "#f4cccc",
+          "transition": "#d9d2e9", "switch_line": "#cfe2f3", "switch_focal": "#c9daf8",
+          "hold": "#eeeeee"}
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise UsageError(INSTALL_HINT) from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _minutes(plan, t_ns):
+    t0 = plan.topics["/feed"].t_ns[0]
+    return (np.asarray(t_ns, dtype=np.int64) - t0) / 60e9
+
+
+def _shade(ax, plan, segs):
+    seen = set()
+    for s in segs:
+        x0, x1 = _minutes(plan, [s["start_ns"], s["end_ns"]])
+        label = s["kind"] if s["kind"] not in seen else None
+        seen.add(s["kind"])
+        ax.axvspan(x0, x1, color=_SHADE.get(s["kind"], "#eeeeee"), alpha=0.6, lw=0,
+                   label=label)
+
+
+def _feed(axes, plan, segs):
+    feed = plan.topics["/feed"]
+    t = _minutes(plan, feed.t_ns)
+    for ax, key, scale, ylabel in ((axes[0], "velocity", 1e3, "feed speed (mm/s)"),
+                                   (axes[1], "acceleration", 1e3, "feed accel. (mm/s$^2$)")):
+        _shade(ax, plan, segs)
+        ax.plot(t, np.linalg.norm(feed.vector(key), axis=1) * scale, color="k", lw=1)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize="small")
+
+
+def _track(ax, plan, config):
+    feed = plan.topics["/feed"]
+    p = feed.vector("position")
+    r = config.get("focal_surface_radius", float(np.linalg.norm(p[0])))
+    zmax = config.get("max_zenith_angle", math.radians(40))
+    circle = np.linspace(0, 2 * math.pi, 361)
+    ax.plot(r * math.sin(zmax) * np.cos(circle), r * math.sin(zmax) * np.sin(circle), "--",
+            color="grey", lw=0.8, label=f"{math.degrees(zmax):g} deg zenith angle")
+    kinds = feed.columns["segment"]
+    for kind in dict.fromkeys(kinds.tolist()):
+        sel = kinds == kind
+        ax.plot(p[sel, 0], p[sel, 1], ".", ms=2, label=kind,
+                color="k" if kind == "observe" else None)
+    ax.plot(p[0, 0], p[0, 1], "o", color="tab:green", ms=5, label="first sample")
+    ax.plot(p[-1, 0], p[-1, 1], "s", color="tab:red", ms=5, label="last sample")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x east (m)")
+    ax.set_ylabel("y north (m)")
+    ax.set_title("feed track on the focal cap, from above")
+    ax.legend(loc="upper right", fontsize="small")
+    ax.grid(alpha=0.3)
+
+
+def _cables(axes, plan, segs):
+    cab = plan.topics["/cable_robot"]
+    t = _minutes(plan, cab.t_ns)
+    for ax, key, ylabel in ((axes[0], "cable_rates", "cable rate (mm/s)"),
+                            (axes[1], "cable_accels", "cable accel. (mm/s$^2$)")):
+        _shade(ax, plan, segs)
+        v = cab.array(key) * 1e3
+        for i in range(v.shape[1]):
+            ax.plot(t, v[:, i], lw=1, label=f"cable {i + 1}")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize="small", ncol=3)
+
+
+def _rotator(axes, plan, segs):
+    ab = plan.topics["/ab_rotator"]
+    t = _minutes(plan, ab.t_ns)
+    for ax, (ka, kb), scale, ylabel in (
+            (axes[0], ("theta_a", "theta_b"), 1.0, "A-B angle (deg)"),
+            (axes[1], ("rate_a", "rate_b"), 3600.0, "A-B rate (arcsec/s)")):
+        _shade(ax, plan, segs)
+        ax.plot(t, np.degrees(ab.columns[ka]) * scale, lw=1, label="A")
+        ax.plot(t, np.degrees(ab.columns[kb]) * scale, lw=1, label="B")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize="small")
+
+
+def plot(plan, path, what: str = "all", title: str | None = None) -> None:
+    """Draw ``what`` (feed, cables, rotator or all) of a decoded plan into an image file
+    (format from the suffix, e.g. .png, .pdf, .svg)."""
+    from .inspect import _segments
+    if what not in VIEWS:
+        raise UsageError(f"--what: {what!r} is not one of {', '.join(VIEWS)}")
+    if "/feed" not in plan.topics or plan.topics["/feed"].count == 0:
+        raise UsageError(f"{plan.path}: the plan has no /feed samples to plot")
+    plt = _pyplot()
+    segs = _segments(plan)
+    config = plan.config()
+    xlabel = "time since the first sample (min)"
+    if what in ("all", "feed"):
+        rows = 6 if what == "all" else 2
+        fig = plt.figure(figsize=(14, 2.3 * rows + 1), layout="constrained")
+        grid = fig.add_gridspec(rows, 3)
+        left = [fig.add_subplot(grid[0, 0:2])]
+        left += [fig.add_subplot(grid[i, 0:2], sharex=left[0]) for i in range(1, rows)]
+        _feed(left[0:2], plan, segs)
+        if what == "all":
+            _track(fig.add_subplot(grid[0:3, 2]), plan, config)
+            _cables(left[2:4], plan, segs)
+            _rotator(left[4:6], plan, segs)
+        else:
+            _track(fig.add_subplot(grid[:, 2]), plan, config)
+        bottom = left[-1]
+    else:
+        fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True, layout="constrained")
+        (_cables if what == "cables" else _rotator)(list(axes), plan, segs)
+        bottom = axes[-1]
+    bottom.set_xlabel(xlabel)
+    fig.suptitle(title or plan.path)
+    fig.savefig(path, dpi=100, metadata={"Software": None})
+    plt.close(fig)
