@@ -65,7 +65,14 @@ class ChebyshevPath:
 
     def evaluate(self, t_ns: np.ndarray) -> np.ndarray:
         """(4, N, D): value and first three time derivatives (per s) at ``t_ns``."""
-        t_s = (np.asarray(t_ns, dtype=np.int64) - self.t0_ns) / NS
+        return self.evaluate_s((np.asarray(t_ns, dtype=np.int64) - self.t0_ns) / NS)
+
+    def evaluate_s(self, t_s: np.ndarray) -> np.ndarray:
+        """As :meth:`evaluate`, at float seconds from ``t0_ns`` (within the fitted span)."""
+        t_s = np.atleast_1d(np.asarray(t_s, dtype=float))
+        if t_s.size and (t_s.min() < -1e-6 or t_s.max() > self.edges_s[-1] + 1e-6):
+            raise ValueError(f"ChebyshevPath: {t_s.min():.3f}..{t_s.max():.3f} s lies outside "
+                             f"the fitted span 0..{self.edges_s[-1]:.3f} s")
         piece = np.clip(np.searchsorted(self.edges_s, t_s, side="right") - 1, 0,
                         len(self.edges_s) - 2)
         out = np.empty((4, t_s.size, self.coeffs.shape[2]))

@@ -8,6 +8,7 @@ Options are resolved once, at the top, with the precedence command-line flags > 
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -19,15 +20,15 @@ from . import iers
 from .config import Config, load_config
 from .errors import InfeasibleError, Problem, RequestError
 from .kinematics import chain
-from .kinematics.rates import taylor_derivatives
+from .kinematics.mechanisms import mechanism_states
 from .kinematics.rotations import tilt_torsion_angles
 from .paths import ChebyshevPath
 from .request import Observation, Request
-from .stages import observe_track
+from .stages import (OBS_MARGIN_S, hold, observe_track, path_feed, shift, start_termination,
+                     switch)
 from .timeline import NS, Plan, Segment
 
 CHUNK_SAMPLES = 20_000
-STENCIL_S = 1.0          # step of the Taylor stencil for mechanism rates (kinematics/rates.py)
 LIMIT_SLACK = 1e-9       # relative slack of limit checks on sampled output (float rounding)
 
 
@@ -156,32 +157,133 @@ def _check_zenith(obs: Observation, track: astro.Track, res: Resolved,
         value=float(zd[k]), limit=limit)
 
 
-def build_plan(request: Request, options: Options = Options()) -> tuple[Plan, Resolved]:
-    """Plan a request: the segments and everything recorded in the metadata."""
+def _utc_full(t_ns: int) -> str:
+    t = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc)
+    frac = t_ns % NS
+    return t.strftime("%Y-%m-%dT%H:%M:%S") + (f".{frac:09d}".rstrip("0") if frac else "") + "Z"
+
+
+def _initial_position(request: Request, cfg: Config, end_state=None):
+    sf = request.start_from
+    if sf.kind == "park":
+        return cfg.park.copy(), 0.0
+    if sf.kind == "xyz":
+        p = np.array(sf.xyz, dtype=float)
+        if np.linalg.norm(p) < 1.0:
+            raise RequestError([sf.where.problem("the start position is within 1 m of the sphere "
+                                                 "centre, where the feed axis is undefined; "
+                                                 "give a point near the focal surface")])
+        return p, 0.0
+    if sf.kind == "azza":
+        if sf.za > cfg.max_zenith_angle:
+            raise RequestError([sf.where.problem(
+                f"za {math.degrees(sf.za):.3f} deg is beyond the zenith-angle limit of "
+                f"{math.degrees(cfg.max_zenith_angle):g} deg")])
+        s = astro.direction(sf.az, sf.za)
+        return -cfg.focal_surface_radius * np.asarray(s, dtype=float).reshape(3), 0.0
+    if end_state is None:
+        raise RequestError([sf.where.problem("no end state of an earlier plan was given")])
+    return end_state
+
+
+def build_plan(request: Request, options: Options = Options(),
+               end_state: tuple[np.ndarray, float] | None = None) -> tuple[Plan, Resolved]:
+    """Plan a request (Fig. 5): for each observation a switch from where the feed rests, a hold
+    if there is time to spare, the start segment, the observation, the termination; ``park``
+    entries send the feed to the park position. Observations keep their requested start times.
+
+    ``end_state``: (position, multibeam angle) of an earlier plan, for ``start_from: {plan}``.
+    """
     res = resolve(request, options)
     cfg = res.config
+    r = cfg.focal_surface_radius
+    rule = None
+    pos, angle = _initial_position(request, cfg, end_state)
     segments: list[Segment] = []
+    t_free: int | None = None
+    prev_name = None
     first_eop = None
     for obs in request.observations:
-        if obs.mode != "track":
-            raise InfeasibleError(f"observation {obs.name!r}: mode {obs.mode!r} is not "
-                                  f"supported by this version", observation=obs.name)
+        if obs.mode == "park":
+            if t_free is None:
+                if obs.start_ns is None:
+                    raise InfeasibleError(f"observation {obs.name!r}: a park that comes first "
+                                          "needs a 'start'", observation=obs.name)
+                t_free = -(-obs.start_ns // res.period_ns) * res.period_ns
+            depart = t_free if obs.start_ns is None else obs.start_ns
+            if depart < t_free:
+                raise InfeasibleError(
+                    f"observation {obs.name!r}: the park starts at {_utc_full(depart)}, before "
+                    f"{prev_name!r} has ended at {_utc_full(t_free)}; start it at "
+                    f"{_utc_full(t_free)} or later, or leave out its start",
+                    observation=obs.name)
+            if depart > t_free:
+                segments.append(hold(pos, angle, t_free, depart, obs.name))
+            legs = switch(pos, cfg.park, depart, angle, angle, cfg, obs.name, rule)
+            segments += legs
+            t_free = legs[-1].end_ns if legs else depart
+            pos, prev_name = cfg.park.copy(), obs.name
+            continue
         eop = earth_orientation(request, res, obs.start_ns)
         first_eop = first_eop or eop
-        margin = 0
-        track = astro.prepare_track(_target(obs), obs.start_ns - margin, obs.end_ns + margin,
-                                    res.site, eop, res.atmosphere)
+        lo = obs.start_ns - int(OBS_MARGIN_S * NS)
+        hi = obs.end_ns + int(OBS_MARGIN_S * NS)
+        track = astro.prepare_track(_target(obs), lo, hi, res.site, eop, res.atmosphere)
         _check_zenith(obs, track, res, eop)
-        path = ChebyshevPath.fit(track.direction, obs.start_ns - margin, obs.end_ns + margin)
-        segments.append(observe_track(obs.name, obs.target, obs.start_ns, obs.end_ns, path,
-                                      cfg.focal_surface_radius, 0.0))
+        path = ChebyshevPath.fit(track.direction, lo, hi)
+        P = path_feed(path, r)
+        m_obs = angle
+        observe = observe_track(obs.name, obs.target, obs.start_ns, obs.end_ns, path, r, m_obs)
+        start = start_termination("start", P, obs.start_ns, (obs.start_ns - lo) / NS, cfg,
+                                  obs.name, m_obs, rule)
+        term = start_termination("termination", P, obs.end_ns, (obs.end_ns - lo) / NS, cfg,
+                                 obs.name, m_obs, rule)
+        ready = start.start_ns if start else obs.start_ns
+        p1 = (start or observe).feed(np.array([ready]))
+        p1 = np.asarray(p1.p[0])
+        legs = switch(pos, p1, 0, angle, m_obs, cfg, obs.name, rule)
+        need = sum(s.end_ns - s.start_ns for s in legs)
+        if t_free is None:
+            t0 = ((ready - need) // res.period_ns) * res.period_ns
+        else:
+            t0 = t_free
+            if t0 + need > ready:
+                earliest = obs.start_ns + (t0 + need - ready)
+                raise InfeasibleError(
+                    f"observation {obs.name!r}: the switch from {prev_name!r} takes "
+                    f"{need / NS:.1f} s and the start segment "
+                    f"{(obs.start_ns - ready) / NS:.1f} s, but {prev_name!r} ends at "
+                    f"{_utc_full(t_free)}, leaving {(obs.start_ns - t_free) / NS:.1f} s; the "
+                    f"earliest start that works is {_utc_full(earliest)}",
+                    observation=obs.name, mechanism="schedule", quantity="time",
+                    value=(obs.start_ns - t_free) / NS,
+                    limit=(need + obs.start_ns - ready) / NS)
+        legs = [shift(s, t0) for s in legs]
+        segments += legs
+        t_ready_free = legs[-1].end_ns if legs else t0
+        if ready > t_ready_free:
+            segments.append(hold(p1, m_obs, t_ready_free, ready, obs.name))
+        if start:
+            segments.append(start)
+        segments.append(observe)
+        if term:
+            segments.append(term)
+            pos = np.asarray(term.feed(np.array([term.end_ns])).p[0])
+            t_free = term.end_ns
+        else:
+            pos = np.asarray(observe.feed(np.array([obs.end_ns])).p[0])
+            t_free = obs.end_ns
+        angle, prev_name = m_obs, obs.name
     plan = Plan(tuple(segments), res.period_ns, {})
     first, n = plan.grid()
     if n > cfg.max_samples:
         raise RequestError([Problem(request.file, 0, 0, "", f"the plan would have {n} samples "
                                     f"per topic, over the limit of {cfg.max_samples}; lower "
                                     "the rate or raise resources.max_samples in the config")])
-    meta = metadata(request, res, first_eop)
+    meta = metadata(request, res, first_eop or earth_orientation(request, res, plan.start_ns))
+    meta["segments_info"] = json.dumps(
+        [{"kind": s.kind, "observation": s.observation, **s.info} for s in segments if s.info],
+        sort_keys=True, separators=(",", ":"))
     return replace(plan, metadata=meta), res
 
 
@@ -243,19 +345,6 @@ class Setpoints:
     multibeam: np.ndarray       # (4, N) angle and three derivatives
 
 
-def _chain_columns(geometry: chain.Geometry):
-    def g(q: np.ndarray) -> np.ndarray:
-        pose = chain.inverse(q, geometry)
-        return np.concatenate([pose.cable_lengths, pose.theta_a[:, None], pose.theta_b[:, None],
-                               pose.cabin_rotation.reshape(-1, 9)], axis=1)
-    return g
-
-
-def _vee(M: np.ndarray) -> np.ndarray:
-    return 0.5 * np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0],
-                           M[:, 1, 0] - M[:, 0, 1]], axis=1)
-
-
 def setpoints(plan: Plan, config: Config, t_ns: np.ndarray) -> Setpoints:
     """Evaluate every segment on its samples and run the kinematics chain."""
     t_ns = np.asarray(t_ns, dtype=np.int64)
@@ -276,22 +365,8 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray) -> Setpoints:
             ra[sel], dec[sel] = seg.sky(t_ns[sel])
         for i in sel.tolist():
             kinds[i], names[i], limits[i] = seg.kind, seg.observation, seg.limits
-    geometry = config.geometry
-    pose = chain.inverse(p, geometry)
-    c0, c1, c2, c3 = taylor_derivatives(_chain_columns(geometry), p, v, a, j, STENCIL_S)
-    cable = np.stack([pose.cable_lengths, c1[:, :6], c2[:, :6], c3[:, :6]])
-    ab = np.stack([np.stack([pose.theta_a, pose.theta_b], 1), c1[:, 6:8], c2[:, 6:8],
-                   c3[:, 6:8]])
-    # Cabin angular velocity, acceleration and jerk from derivatives of R_C (site frame):
-    # w^ = R' R^T, and the skew parts of R'' R^T and R''' R^T + R'' R'^T give w' and w''.
-    R = pose.cabin_rotation
-    R1, R2, R3 = (c[:, 8:].reshape(-1, 3, 3) for c in (c1, c2, c3))
-    Rt = np.swapaxes(R, 1, 2)
-    w = _vee(R1 @ Rt)
-    w1 = _vee(R2 @ Rt)
-    w2 = _vee(R3 @ Rt + R2 @ np.swapaxes(R1, 1, 2))
-    omega = np.stack([np.linalg.norm(w, axis=1), np.linalg.norm(w1, axis=1),
-                      np.linalg.norm(w2, axis=1)], axis=1)
+    ms = mechanism_states(p, v, a, j, config.geometry)
+    pose, cable, ab, omega = ms.pose, ms.cable, ms.ab, ms.cabin_omega
     phi, theta, torsion = tilt_torsion_angles(pose.cabin_rotation @ pose.ab_rotation)
     s = pose.axis
     return Setpoints(

@@ -53,14 +53,25 @@ def test_topics_schemas_and_grid(plan):
         for _, m in msgs[:: max(1, len(msgs) // 200)] + msgs[-1:]:
             validator.validate(m)
     assert plan.publish_equal_log
+    segs = [m for _, m in plan.topics["/segments"]]
+    assert [s["kind"] for s in segs] == ["switch_line", "switch_focal", "hold", "start",
+                                         "observe", "termination"]
+    assert all(a["end_ns"] == b["start_ns"] for a, b in zip(segs, segs[1:]))
+    assert [t for t, _ in plan.topics["/segments"]] == [s["start_ns"] for s in segs]
+    obs = segs[4]
+    assert obs == {"kind": "observe", "observation": "crab", "label": None, "row": None,
+                   "start_ns": START, "end_ns": START + 1200 * 10**9, "duration_s": 1200.0}
     for topic in ("/feed", "/cable_robot", "/ab_rotator", "/multibeam"):
         t = plan.times(topic)
-        assert t[0] == START and t[-1] == START + 1200 * 10**9
-        assert np.all(np.diff(t) == 100_000_000) and t.size == 12001
-    (t_seg, seg), = plan.topics["/segments"]
-    assert seg == {"kind": "observe", "observation": "crab", "label": None, "row": None,
-                   "start_ns": START, "end_ns": START + 1200 * 10**9, "duration_s": 1200.0}
-    assert t_seg == START
+        # The plan starts on a grid instant; its last sample is the last one inside it.
+        assert t[0] == segs[0]["start_ns"] and t[0] % 100_000_000 == 0
+        assert t[-1] == segs[-1]["end_ns"] // 100_000_000 * 100_000_000
+        assert np.all(np.diff(t) == 100_000_000)
+    # A sample on a segment boundary belongs to the later segment.
+    t = plan.times("/feed")
+    kinds = plan.column("/feed", "segment")
+    assert kinds[int(np.searchsorted(t, START))] == "observe"
+    assert kinds[int(np.searchsorted(t, START)) - 1] == "start"
 
 
 def test_metadata_and_attachments(plan):
@@ -74,7 +85,8 @@ def test_metadata_and_attachments(plan):
     assert meta["pressure_hpa"] == "887.0" and meta["rate_hz"] == "10.0"
     req = plan.attachments["request.yaml"]
     assert req.data == EXAMPLE.read_bytes()
-    assert req.create_time == req.log_time == START
+    first = plan.times("/feed")[0]
+    assert req.create_time == req.log_time == first
     import hashlib
     assert meta["request_sha256"] == hashlib.sha256(req.data).hexdigest()
     cfg = json.loads(plan.attachments["config.json"].data)
@@ -103,9 +115,11 @@ def test_forward_kinematics_closes_on_the_output(plan):
     anchors = center[:, None, :] + np.einsum("nij,kj->nki", Rc, g.anchors)
     chords = np.linalg.norm(g.towers[None] - anchors, axis=-1)
     assert np.max(np.abs(chords - plan.arr("/cable_robot", "cable_lengths"))) < 1e-9
-    # The feed sits on the focal surface, looking along the radial direction.
+    # The feed sits on the focal surface except on switch lines, looking along the radial
+    # direction.
     r = np.linalg.norm(feed, axis=1)
-    assert np.max(np.abs(r - cfg["focal_surface_radius"])) < 1e-9
+    on_surface = np.array(plan.column("/feed", "segment")) != "switch_line"
+    assert np.max(np.abs(r[on_surface] - cfg["focal_surface_radius"])) < 1e-9
     assert np.max(angle_between(-feed, axis)) < 1e-12
     assert np.max(plan.num("/feed", "zenith_angle")) <= cfg["max_zenith_angle"]
 
@@ -114,32 +128,48 @@ def central(x, dt):
     return (x[2:] - x[:-2]) / (2 * dt)
 
 
+def observing(plan):
+    """Indices of /feed samples strictly inside the observe segment."""
+    kinds = np.array(plan.column("/feed", "segment"))
+    idx = np.nonzero(kinds == "observe")[0]
+    return idx[1:-1]
+
+
 def test_finite_differences_match_reported_rates(plan):
     dt = 0.1
-    p, v, a = (plan.vec("/feed", k) for k in ("position", "velocity", "acceleration"))
+    sel = observing(plan)
+    win = slice(sel[0] - 1, sel[-1] + 2)
+    p, v, a = (plan.vec("/feed", k)[win] for k in ("position", "velocity", "acceleration"))
     # Central differences err by h^2/6 times the next derivative: far below these bounds.
     assert np.max(np.abs(central(p, dt) - v[1:-1])) < 1e-9
     assert np.max(np.abs(central(v, dt) - a[1:-1])) < 1e-11
-    L, Ld, Ldd = (plan.arr("/cable_robot", k) for k in ("cable_lengths", "cable_rates",
-                                                          "cable_accels"))
+    L, Ld, Ldd = (plan.arr("/cable_robot", k)[win] for k in ("cable_lengths", "cable_rates",
+                                                               "cable_accels"))
     assert np.max(np.abs(central(L, dt) - Ld[1:-1])) < 1e-9
     assert np.max(np.abs(central(Ld, dt) - Ldd[1:-1])) < 1e-11
     for ang, rate, acc in (("theta_a", "rate_a", "accel_a"), ("theta_b", "rate_b", "accel_b")):
-        th, w, al = (plan.num("/ab_rotator", k) for k in (ang, rate, acc))
+        th, w, al = (plan.num("/ab_rotator", k)[win] for k in (ang, rate, acc))
         assert np.max(np.abs(central(th, dt) - w[1:-1])) < 1e-11
         assert np.max(np.abs(central(w, dt) - al[1:-1])) < 1e-12
     # Sidereal tracking: about 11 mm/s for the Crab near its transit.
     speed = np.linalg.norm(v, axis=1)
     assert 0.009 < speed.min() and speed.max() < 0.0125
+    # Elsewhere the jerk of the profiles jumps between phases (by up to 2 x 10 mm/s^3), so a
+    # central difference over a step h errs by up to about h^2 |dj| / 6 in velocity and
+    # h |dj| / 4 in acceleration.
+    p, v, a = (plan.vec("/feed", k) for k in ("position", "velocity", "acceleration"))
+    assert np.max(np.abs(central(p, dt) - v[1:-1])) < 0.1**2 * 0.02 / 6 * 1.01
+    assert np.max(np.abs(central(v, dt) - a[1:-1])) < 0.1 * 0.02 / 4
 
 
 def test_pointing_against_erfa_full_transform(plan):
     """The feed axis points where ERFA's per-sample atco13 says the Crab is."""
     meta = plan.metadata["fastplan"]
     cfg = json.loads(plan.attachments["config.json"].data)
-    t = plan.times("/feed")[::600]
-    axis = plan.vec("/feed", "axis")[::600]
-    ra, dec = plan.num("/feed", "ra")[0], plan.num("/feed", "dec")[0]
+    sel = observing(plan)[::600]
+    t = plan.times("/feed")[sel]
+    axis = plan.vec("/feed", "axis")[sel]
+    ra, dec = plan.num("/feed", "ra")[sel[0]], plan.num("/feed", "dec")[sel[0]]
     jd = 2440587.5 + (t // 10**9) / 86400.0
     frac = (t % 10**9) / 1e9 / 86400.0
     site = cfg["site"]
