@@ -115,7 +115,7 @@ def _choose(g, limits, v0, v1, axis):
     a, b = lo, hi
     x1, x2 = b - r * (b - a), a + r * (b - a)
     f1, f2 = cost(x1)[0], cost(x2)[0]
-    for _ in range(14):
+    for _ in range(10):
         if f1 <= f2:
             b, x2, f2 = x2, x1, f1
             x1 = b - r * (b - a)

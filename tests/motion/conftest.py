@@ -24,3 +24,6 @@ settings.register_profile("motion-full", max_examples=10_000, deadline=None, der
 
 FULL = os.environ.get("HYPOTHESIS_PROFILE", "ci") == "full"
 MOTION = settings.get_profile("motion-full" if FULL else "motion-ci")
+# The path form searches its speed bound (a dozen solves per example) and synchronisation plans
+# up to four axes, so in the ci profile they run fewer examples; the full profile runs all.
+MOTION_SLOW = MOTION if FULL else settings(MOTION, max_examples=30)

@@ -9,7 +9,7 @@ from fastplan_cli.motion import (PathGeometry, State, fixed_duration, min_time, 
                                  path_fixed_duration, path_min_time, synchronise,
                                  velocity_fixed_duration, velocity_min_time)
 
-from .conftest import MOTION
+from .conftest import MOTION, MOTION_SLOW
 from .helpers import check_profile, problems
 
 
@@ -66,7 +66,7 @@ def test_paper_shape_has_no_constant_acceleration_phase(case):
     assert plan.shape == "paper"
 
 
-@MOTION
+@MOTION_SLOW
 @given(problems(), st.integers(2, 4), st.data())
 def test_synchronised_axes_share_one_duration(case, n, data):
     s, t, lim = case
@@ -93,7 +93,7 @@ def test_velocity_interface(case, stretch):
     check_profile(fixed.profile, lim, s, State(fixed.profile.end.p, t.v, t.a), duration=T)
 
 
-@MOTION
+@MOTION_SLOW
 @given(problems(zero_a=True), st.floats(1.0, 300.0), st.floats(0.0, 1.0))
 def test_path_form_vector_limits(case, radius, stretch):
     _, _, lim = case
