@@ -243,6 +243,8 @@ def batch_cmd(ctx, inputs, out_dir, jobs, as_json, force, config, rate_hz, iers_
     workers = jobs or os.cpu_count() or 1
 
     def run():
+        # Imported before the workers fork, so that each inherits them instead of importing.
+        from . import checks, mcap_io, planner, reader, request  # noqa: F401
         out_dir.mkdir(parents=True, exist_ok=True)
         with batch.DirLock(out_dir):
             show_bar = not quiet and sys.stderr.isatty()
