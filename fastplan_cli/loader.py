@@ -13,6 +13,7 @@ import yaml
 from .errors import Problem, RequestError
 
 MAX_FILE_BYTES = 1 << 20
+MAX_DEPTH = 32   # nesting of mappings and lists; PyYAML's composer recurses once per level
 _STANDARD_TAGS = {f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null",
                                                       "map", "seq", "timestamp")}
 
@@ -41,8 +42,18 @@ def load_nodes(data: bytes, file: str) -> yaml.Node:
     if text.startswith("\ufeff"):
         text = text[1:]
     problems: list[Problem] = []
+    depth = 0
     try:
         for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    problems.append(_mark(file, event.start_mark, "", f"YAML nesting is "
+                                          f"deeper than {MAX_DEPTH} levels; a request needs "
+                                          "only a few"))
+                    break
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
             if isinstance(event, yaml.AliasEvent):
                 problems.append(_mark(file, event.start_mark, "", f"YAML alias *{event.anchor} "
                                       "is not allowed in a request; write the values out"))
@@ -61,7 +72,16 @@ def load_nodes(data: bytes, file: str) -> yaml.Node:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         what = exc.problem or str(exc)
+        if what.startswith("but ") and exc.context:
+            what = f"{exc.context}, {what}"
         raise RequestError([_mark(file, mark, "", f"YAML syntax error: {what}")]) from None
+    except yaml.reader.ReaderError as exc:
+        # A character YAML does not allow (a control character, say): locate it in the text.
+        line = text.count("\n", 0, exc.position) + 1
+        col = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        raise RequestError([Problem(file, line, col, "", f"character #x{exc.character:04x} is "
+                                    "not allowed in YAML; remove it or write it as an escape "
+                                    "in a double-quoted string")]) from None
     except yaml.YAMLError as exc:
         raise RequestError([Problem(file, 0, 0, "", f"YAML error: {exc}")]) from None
     if node is None:

@@ -109,7 +109,8 @@ _NAME = S.String(pattern=NAME_PATTERN, max_length=64,
 _TARGET = S.Map({"ra": S.Angle("ra"), "dec": S.Angle("dec")}, required=("ra", "dec"),
                 build=lambda d, n: Target(d["ra"], d["dec"]),
                 description="ICRS position of the source")
-_DURATION = S.Quantity("duration", positive=True, maximum=7 * 86400.0, example="20 min",
+_DURATION = S.Quantity("duration", positive=True, minimum=1.0, maximum=7 * 86400.0,
+                       example="20 min",
                        description="duration, e.g. '20 min'")
 _ROTATION = S.Quantity("angle", minimum=-2 * math.pi, maximum=2 * math.pi,
                        description="multibeam position angle on the sky, north through east")
@@ -128,7 +129,8 @@ _START_FROM = S.OneOf(("park",), (
     (frozenset({"x", "y", "z"}), _WhereMap({"x": S.Quantity("length"), "y": S.Quantity("length"),
                                            "z": S.Quantity("length")}, required=("x", "y", "z"))),
     (frozenset({"az", "za"}), _WhereMap({"az": S.Quantity("angle"),
-                                        "za": S.Quantity("angle", nonnegative=True)},
+                                        "za": S.Quantity("angle", nonnegative=True,
+                                                           maximum=math.pi / 2)},
                                        required=("az", "za"))),
     (frozenset({"plan"}), _WhereMap({"plan": S.String()}, required=("plan",))),
 ), description="where the feed starts: park, {x, y, z}, {az, za} or {plan: FILE.mcap}")
@@ -136,7 +138,7 @@ _START_FROM = S.OneOf(("park",), (
 REQUEST_SPEC = S.Map({
     "version": S.Number(integer=True, minimum=1, maximum=1, description="format version: 1"),
     "config": S.String(description="bundled config name (fast) or a path"),
-    "rate": S.Quantity("frequency", positive=True, maximum=1000.0, period=True,
+    "rate": S.Quantity("frequency", positive=True, minimum=0.1, maximum=1000.0, period=True,
                        description="setpoint rate; its period must be a whole number of ns"),
     "dut1": S.Quantity("duration", minimum=-0.9, maximum=0.9, example="0.1 s",
                        description="UT1-UTC"),

@@ -94,8 +94,6 @@ class Quantity(Spec):
             ctx.fail(node, path, f"{note}write e.g. {ex!r}")
         try:
             q = units.parse_quantity(text, self.kind, ex)
-            if self.period:
-                units.period_ns(q)
         except units.UnitError as exc:
             ctx.fail(node, path, str(exc))
         if self.positive and not q.si > 0:
@@ -108,6 +106,12 @@ class Quantity(Spec):
         if self.maximum is not None and q.si > self.maximum:
             ctx.fail(node, path, f"{text!r} is above the maximum "
                                  f"{self.maximum / q.factor:g} {q.unit}")
+        if self.period:
+            # After the range checks, so that an absurd rate never reaches the period arithmetic.
+            try:
+                units.period_ns(q)
+            except units.UnitError as exc:
+                ctx.fail(node, path, str(exc))
         return q
 
     def json_schema(self):
@@ -254,6 +258,9 @@ _TIME = re.compile(r"^(\d{4})-(\d{2})-(\d{2})[Tt ](\d{2}):(\d{2}):(\d{2})(?:\.(\
                    r"\s*(Z|z|[+-]\d{2}:?\d{2})?$")
 
 
+TIME_YEARS = (1972, 2199)
+
+
 @dataclass
 class Time(Spec):
     """A UTC instant with an explicit zone; returns integer ns since the Unix epoch."""
@@ -278,6 +285,10 @@ class Time(Spec):
             _dt.time(hh, mm, ss)
         except ValueError as exc:
             ctx.fail(node, path, f"{text!r} is not a valid date and time ({exc})")
+        if not TIME_YEARS[0] <= y <= TIME_YEARS[1]:
+            # Integer ns since 1970 in int64 end in 2262; UTC with leap seconds starts in 1972.
+            ctx.fail(node, path, f"{text!r} lies outside the years {TIME_YEARS[0]} to "
+                                 f"{TIME_YEARS[1]} that fastplan plans; write a time in them")
         offset_min = 0
         if zone not in ("Z", "z"):
             sign = -1 if zone[0] == "-" else 1

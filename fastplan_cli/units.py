@@ -104,7 +104,12 @@ def parse_quantity(text: str, kind: str, ex: str | None = None) -> Quantity:
                         f"{units}, e.g. {ex!r}")
     num = m.group("num")
     mant, _, exp = num.lower().partition("e")
-    if (exp and abs(int(exp)) > 400) or len(mant) > 40:
+    # Bound the digits before Fraction and int() see them (int() refuses over 4300 digits).
+    if len(exp) > 8 or len(mant) > 40:
+        raise UnitError(f"{text!r} is not a plausible number; write e.g. {ex!r}")
+    if exp and abs(int(exp)) > 400:
+        if int(exp) > 0 and mant.strip("+-0.") != "":
+            raise UnitError(f"{text!r} is not finite; write e.g. {ex!r}")
         raise UnitError(f"{text!r} is not a plausible number; write e.g. {ex!r}")
     number = Fraction(num)
     try:
