@@ -21,6 +21,9 @@ LIMIT_SET = {"observe": "observe", "start": "start", "termination": "termination
              "transition": "transition", "switch_line": "switch", "switch_focal": "switch",
              "hold": "observe"}
 
+# Differing fields shown per message among the first differing messages of a topic.
+FIELDS_SHOWN = 4
+
 # Metadata fields that name software versions, ignored by ``diff --ignore-version``.
 VERSION_FIELDS = ("version", "numpy_version", "pyerfa_version", "mcap_version")
 
@@ -431,8 +434,15 @@ def format_diff(report: PlanDiff) -> str:
         for p in t.problems:
             lines.append(f"  {p}")
         if t.first:
-            lines.append("  first differences:")
-            lines += [f"    {_line(d)}" for d in t.first]
+            lines.append("  first differing messages:")
+            by_message: dict = {}
+            for d in t.first:
+                by_message.setdefault(d.index, []).append(d)
+            for ds in by_message.values():
+                lines += [f"    {_line(d)}" for d in ds[:FIELDS_SHOWN]]
+                if len(ds) > FIELDS_SHOWN:
+                    lines.append(f"    ... and {len(ds) - FIELDS_SHOWN} more fields of "
+                                 f"message {ds[0].index}")
         if t.largest:
             lines.append("  largest difference per field:")
             lines += [f"    {_line(d)}" for d in t.largest.values()]

@@ -1,0 +1,52 @@
+"""``fastplan validate``: the same messages and exit codes as ``plan``, nothing written."""
+
+from click.testing import CliRunner
+
+from fastplan_cli.cli import main
+from test_cli import short_track
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_valid_request(tmp_path):
+    req = short_track(tmp_path)
+    r = invoke("validate", req)
+    assert r.exit_code == 0, r.output
+    assert r.stdout == ""
+    assert r.stderr.startswith(f"ok: {req} (") and r.stderr.endswith(" samples per topic)\n")
+    r = invoke("validate", req, "-q", "--full")
+    assert r.exit_code == 0 and r.output == ""
+    r = invoke("validate", req, "-v")
+    assert ", limits checked at " in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.yaml"]
+
+
+def test_same_messages_and_codes_as_plan(tmp_path):
+    for kwargs, code in (({"start": "2026-12-13T16:00:00"}, 2), ({"dec": "-40d00m00s"}, 1)):
+        req = short_track(tmp_path, **kwargs)
+        v = invoke("validate", req)
+        p = invoke("plan", req, "-o", tmp_path / "p.mcap")
+        assert v.exit_code == p.exit_code == code
+        assert v.stderr == p.stderr
+    assert v.stderr.startswith("error: infeasible: observation 'src': the target is at zenith "
+                               "angle ")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.yaml"]
+
+
+def test_several_files_exit_with_the_worst(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    good = short_track(tmp_path / "a")
+    bad = short_track(tmp_path / "b", start="2026-12-13T16:00:00")
+    r = invoke("validate", bad, good, tmp_path / "nope.yaml")
+    assert r.exit_code == 2
+    lines = r.stderr.splitlines()
+    assert lines[0] == (f"error: {bad}:7:12: observations[0].start: '2026-12-13T16:00:00' has "
+                        "no time zone; append 'Z' for UTC, e.g. '2026-12-13T16:00:00Z'")
+    assert lines[1].startswith(f"ok: {good} (")
+    assert lines[2] == f"error: {tmp_path / 'nope.yaml'}: cannot read request: No such file " \
+                       "or directory"
+    r = invoke("validate")
+    assert r.exit_code == 2 and "Missing argument 'REQUESTS...'" in r.stderr
