@@ -140,7 +140,7 @@ def level_crossings(cv: Curves, dp: float):
         sg = cv.sg[k_seg]
         br = cv.br[k_seg]
         theta = bisect(lambda th: family(c, th, sg, br)[1] - dp, cv.theta[k_seg],
-                       cv.theta[k_seg + 1], ftol=1e-14 * (1.0 + abs(dp)))
+                       cv.theta[k_seg + 1], ftol=1e-14 * abs(dp) + 1e-18)
         T_r, P_r, valid_r, d_r, j_r = family(c, theta, sg, br)
         for m in np.nonzero(valid_r)[0]:
             out.append((float(T_r[m]), Extremal(float(P_r[m]), d_r[m], j_r[m])))
