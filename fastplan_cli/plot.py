@@ -36,11 +36,11 @@ def _minutes(plan, t_ns):
     return (np.asarray(t_ns, dtype=np.int64) - t0) / 60e9
 
 
-def _shade(ax, plan, segs):
+def _shade(ax, plan, segs, legend=False):
     seen = set()
     for s in segs:
         x0, x1 = _minutes(plan, [s["start_ns"], s["end_ns"]])
-        label = s["kind"] if s["kind"] not in seen else None
+        label = s["kind"] if legend and s["kind"] not in seen else None
         seen.add(s["kind"])
         ax.axvspan(x0, x1, color=_SHADE.get(s["kind"], "#eeeeee"), alpha=0.6, lw=0,
                    label=label)
@@ -51,7 +51,7 @@ def _feed(axes, plan, segs):
     t = _minutes(plan, feed.t_ns)
     for ax, key, scale, ylabel in ((axes[0], "velocity", 1e3, "feed speed (mm/s)"),
                                    (axes[1], "acceleration", 1e3, "feed accel. (mm/s$^2$)")):
-        _shade(ax, plan, segs)
+        _shade(ax, plan, segs, legend=ax is axes[0])
         ax.plot(t, np.linalg.norm(feed.vector(key), axis=1) * scale, color="k", lw=1)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
@@ -73,11 +73,30 @@ def _track(ax, plan, config):
                 color="k" if kind == "observe" else None)
     ax.plot(p[0, 0], p[0, 1], "o", color="tab:green", ms=5, label="first sample")
     ax.plot(p[-1, 0], p[-1, 1], "s", color="tab:red", ms=5, label="last sample")
+    # Zoom on the track (at least 20 m across): on the whole cap a short track is a dot.
+    lo, hi = p[:, :2].min(axis=0), p[:, :2].max(axis=0)
+    half = max(10.0, 0.6 * float((hi - lo).max()))
+    mid = (lo + hi) / 2
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_aspect("equal")
     ax.set_xlabel("x east (m)")
     ax.set_ylabel("y north (m)")
     ax.set_title("feed track on the focal cap, from above")
-    ax.legend(loc="upper right", fontsize="small")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(alpha=0.3)
+
+
+def _zenith(ax, plan, segs):
+    feed = plan.topics["/feed"]
+    _shade(ax, plan, segs)
+    ax.plot(_minutes(plan, feed.t_ns), np.degrees(feed.columns["zenith_angle"]), color="k",
+            lw=1)
+    zmax = plan.config().get("max_zenith_angle")
+    if zmax is not None:
+        ax.axhline(math.degrees(zmax), ls="--", color="grey", lw=0.8)
+    ax.set_ylabel("zenith angle (deg)")
+    ax.set_xlabel("time since the first sample (min)")
     ax.grid(alpha=0.3)
 
 
@@ -130,6 +149,7 @@ def plot(plan, path, what: str = "all", title: str | None = None) -> None:
         _feed(left[0:2], plan, segs)
         if what == "all":
             _track(fig.add_subplot(grid[0:3, 2]), plan, config)
+            _zenith(fig.add_subplot(grid[3:5, 2], sharex=left[0]), plan, segs)
             _cables(left[2:4], plan, segs)
             _rotator(left[4:6], plan, segs)
         else:
