@@ -246,7 +246,9 @@ class Enum(Spec):
             return text
         if text in self.aliases:
             return self.aliases[text]
-        close = difflib.get_close_matches(text, list(self.values) + list(self.aliases), 1)
+        known = list(self.values) + list(self.aliases)
+        close = [v for v in known if v.lower() == text.lower()] or \
+            difflib.get_close_matches(text, known, 1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         ctx.fail(node, path, f"{text!r} is not one of {', '.join(self.values)}{hint}")
 
@@ -295,7 +297,8 @@ class Time(Spec):
             digits = zone[1:].replace(":", "")
             oh, om = int(digits[:2]), int(digits[2:])
             if oh > 23 or om > 59:
-                ctx.fail(node, path, f"{text!r} has an invalid zone offset {zone}")
+                ctx.fail(node, path, f"{text!r} has an invalid zone offset {zone}; write "
+                                     f"'Z' for UTC or an offset such as '+08:00'")
             offset_min = sign * (oh * 60 + om)
         days = day.toordinal() - _dt.date(1970, 1, 1).toordinal()
         secs = days * 86400 + hh * 3600 + mm * 60 + ss - offset_min * 60
@@ -445,6 +448,9 @@ class Tagged(Spec):
     build: Callable[[dict], Any] | None = None
 
     def parse(self, node, path, ctx):
+        if not isinstance(node, yaml.MappingNode):
+            ctx.fail(node, path, f"expected a mapping with {self.key} ({', '.join(self.variants)})"
+                                 f" and that {self.key}'s keys, found {describe(node)}")
         probe = Map(fields={})
         seen = probe.entries(node, path, ctx)
         if self.key not in seen:

@@ -1,0 +1,1 @@
+fastplan please

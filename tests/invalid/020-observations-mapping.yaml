@@ -1,0 +1,4 @@
+version: 1
+rate: 1 Hz
+observations:
+  crab: {mode: track}

@@ -1,0 +1,3 @@
+version: 1
+rate: 1 Hz
+observations: []

@@ -1,0 +1,2 @@
+version: 1
+rate: 1 Hz

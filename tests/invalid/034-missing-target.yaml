@@ -1,0 +1,7 @@
+version: 1
+rate: 1 Hz
+observations:
+  - name: crab
+    mode: track
+    start: 2026-12-13T16:00:00Z
+    duration: 2 min
