@@ -22,10 +22,11 @@ max-min has the same kinks where the slackest cable changes), and leaves no marg
 minimum is smooth in the pose, and its optimum is smooth in the feed position: the width
 rounds off the switches of the slackest cable over a few degrees of feed position. 20 kN gives
 the same worst-case tension over the cap as 5 or 10 kN (about 139 kN on the grid optimum) and a
-field twice as easy to fit. With the default geometry the optimum tilts the cabin by 0-14.9 deg
-(turning its tilt axis by up to 0.6 deg from the feed's) and leaves the A-B rotator 0-25.5 deg
-over the 40 deg cap, close to FAST's 0-14 and 0-26.4 deg; the smallest cabin-end tension
-stays above about 138 kN, against 102 kN for ``fraction`` with k = 0.35.
+field twice as easy to fit. With the default geometry and the cabin held below 15 deg the
+optimum tilts the cabin by 0-14.9 deg (its tilt axis turned by up to 0.6 deg from the feed's)
+and leaves the A-B rotator 0-26.9 deg over the 40 deg cap, close to FAST's 0-14 and 0-26.4 deg;
+the smallest cabin-end tension stays above about 138 kN, against 102 kN for ``fraction`` with
+k = 0.35 (``scripts/pose_curve.py`` prints the curve).
 
 Representation. The optimum is solved on a Cartesian grid of the feed's ``(x, y)`` over the
 focal cap (tilt and azimuth are singular at the zenith) and fitted by least squares as
@@ -52,6 +53,11 @@ from ..errors import InfeasibleError
 from .chain import Geometry, cabin_rotation_fraction, feed_axis, inverse
 from .rotations import rotation_from_vector
 from .statics import G_STANDARD, Rope, catenary_statics, center_of_mass
+
+
+# Room left below the cabin's tilt range by the optimum the fit is made to (rad): the fit
+# smooths the bend where the limit starts to bind and may overshoot it by a little.
+TILT_HEADROOM = np.deg2rad(0.2)
 
 
 def soft_min(x: np.ndarray, width: float) -> np.ndarray:
@@ -219,8 +225,8 @@ class TensionModel:
 
 
 def optimal_rotation_vectors(p: np.ndarray, model: TensionModel, max_iter: int = 60,
-                             step: float = np.deg2rad(0.2),
-                             tol: float = np.deg2rad(1e-4)) -> PoseTensions:
+                             step: float = np.deg2rad(0.2), tol: float = np.deg2rad(1e-4),
+                             max_tilt: float = np.inf) -> PoseTensions:
     """The criterion's optimum at each feed position ``p`` (N, 3), m: a trust-region Newton
     ascent in the cabin's two tilt angles (about ``n = z x s`` and about ``z x n``), all
     positions at once.
@@ -229,8 +235,9 @@ def optimal_rotation_vectors(p: np.ndarray, model: TensionModel, max_iter: int =
     gradient and Hessian of the score by differences of ``step`` (rad) and moves to the Newton
     point within a trust radius (1 deg at first), or along the gradient where the Hessian is not
     negative definite; a step that does not raise the score is refused and the radius
-    quartered. A position is done when its trust radius falls below ``tol`` (rad) or, after an
-    accepted step shorter than ``tol``; at most ``max_iter`` iterations. Deterministic.
+    quartered. Steps are projected onto the disk ``tilt <= max_tilt`` (rad). A position is done
+    when its trust radius falls below ``tol`` (rad) or after an accepted step shorter than
+    ``tol``; at most ``max_iter`` iterations. Deterministic.
     """
     p = np.atleast_2d(np.asarray(p, float))
     npos = p.shape[0]
@@ -247,9 +254,9 @@ def optimal_rotation_vectors(p: np.ndarray, model: TensionModel, max_iter: int =
     everyone = np.arange(npos)
     fractions = np.linspace(0.0, 0.6, 13)
     start = score_at(everyone, theta[:, None] * fractions, np.zeros((npos, fractions.size)))
-    a = theta * fractions[np.argmax(start, axis=-1)]
+    a = np.minimum(theta * fractions[np.argmax(start, axis=-1)], max_tilt)
     b = np.zeros(npos)
-    f0 = np.max(start, axis=-1)
+    f0 = score_at(everyone, a[:, None], b[:, None])[:, 0]
     radius = np.full(npos, np.deg2rad(1.0))
     active = np.ones(npos, dtype=bool)
     d = step
@@ -275,9 +282,11 @@ def optimal_rotation_vectors(p: np.ndarray, model: TensionModel, max_iter: int =
         reach = ri / np.maximum(length, 1e-300)
         scale = np.where(length > 0, np.where(newton, np.minimum(1.0, reach), reach), 0.0)
         ca, cb = ai + scale * sa, bi + scale * sb
+        over = np.maximum(np.hypot(ca, cb) / max_tilt, 1.0)
+        ca, cb = ca / over, cb / over
         fc = score_at(idx, ca[:, None], cb[:, None])[:, 0]
         better = fc > fi
-        moved = scale * length
+        moved = np.hypot(ca - ai, cb - bi)
         a[idx] = np.where(better, ca, ai)
         b[idx] = np.where(better, cb, bi)
         f0[idx] = np.where(better, fc, fi)
@@ -329,10 +338,10 @@ def build_optimal_rule(geometry: Geometry, mass: float, com_offset, rope: Rope,
 
     ``mass`` (kg) and ``com_offset`` ((3,), cabin frame, m) describe everything the cables
     carry; ``rope`` the cables; ``tension_min``, ``tension_max`` (N) the working range; ``width``
-    (N) the soft-min width; ``max_tilt`` (rad, optional) the cabin's tilt range, checked on the
-    result (not part of the criterion: the optimum stays below FAST's 15 deg unaided, and a
-    tilt margin in the soft-min puts a sharp bend into the fitted field). At the defaults it
-    takes about 2 s; deterministic. Raises
+    (N) the soft-min width; ``max_tilt`` (rad, optional) the cabin's tilt range: the optimum is
+    sought with the tilt at most ``max_tilt - TILT_HEADROOM``, and the fitted rule is checked
+    against ``max_tilt``. (A tilt margin inside the soft-min instead bends the whole field near
+    the limit and fits worse.) At the defaults it takes 2-3 s; deterministic. Raises
     :class:`InfeasibleError` if the balance fails at a grid point for every tilt tried, or if
     the fitted rule puts a cable outside the working range or the cabin beyond ``max_tilt`` on
     the workspace part of the grid.
@@ -341,7 +350,8 @@ def build_optimal_rule(geometry: Geometry, mass: float, com_offset, rope: Rope,
                          float(tension_min), float(tension_max), float(width), float(g))
     fit_za = float(max_za + margin)
     _, _, s = cap_grid(grid, fit_za)
-    best = optimal_rotation_vectors(-radius * s, model)
+    cap = np.inf if max_tilt is None else max_tilt - TILT_HEADROOM
+    best = optimal_rotation_vectors(-radius * s, model, max_tilt=cap)
     ok = np.isfinite(best.score)
     if not ok.all():
         raise InfeasibleError(
@@ -362,10 +372,14 @@ def build_optimal_rule(geometry: Geometry, mass: float, com_offset, rope: Rope,
             f"{tension_max / 1e3:.0f}] kN; raise the fit degree or grid, or widen the range",
             mechanism="cables", quantity="cable tension", value=bad,
             limit=float(tension_min if bad < tension_min else tension_max))
-    tilt = float(np.max(np.linalg.norm(rv, axis=-1)))
-    if max_tilt is not None and tilt > max_tilt:
-        raise InfeasibleError(
-            f"pose rule 'optimal': the fitted cabin tilt reaches {np.rad2deg(tilt):.2f} deg, "
-            f"beyond the cabin's {np.rad2deg(max_tilt):.2f} deg; raise cabin.max_tilt",
-            mechanism="cabin", quantity="tilt", value=tilt, limit=float(max_tilt))
+    if max_tilt is not None:
+        # The tilt is cheap to evaluate: check it on a grid four times finer than the build's.
+        _, _, fine = cap_grid(4 * grid, max_za)
+        tilt = float(np.max(np.linalg.norm(rule.rotation_vector(-radius * fine), axis=-1)))
+        if tilt > max_tilt:
+            raise InfeasibleError(
+                f"pose rule 'optimal': the fitted cabin tilt reaches {np.rad2deg(tilt):.2f} "
+                f"deg, beyond the cabin's {np.rad2deg(max_tilt):.2f} deg; raise the fit degree "
+                "or cabin.max_tilt", mechanism="cabin", quantity="tilt", value=tilt,
+                limit=float(max_tilt))
     return rule
