@@ -358,3 +358,27 @@ def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
             w.write_rows(sp.t_ns, encode_setpoints(sp), due)
         w.write_rows(np.zeros(0, dtype=np.int64), [], segs[k:])
         w.finish(metadata, attachments, first)
+
+
+def read_end_state(path: Path):
+    """End state of an earlier plan: (feed position (3,), multibeam angle, feed speed, the
+    last sample's time in ns). Raises OSError or ValueError for unreadable files."""
+    from mcap.reader import make_reader
+    last: dict[str, tuple[int, bytes]] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        end = summary.statistics.message_end_time if summary and summary.statistics else None
+        try:   # only the last instant's messages are needed
+            messages = reader.iter_messages(topics=["/feed", "/multibeam"], starting_at=end)
+        except TypeError:   # mcap < 1.2 names it start_time
+            messages = reader.iter_messages(topics=["/feed", "/multibeam"], start_time=end)
+        for _, channel, message in messages:
+            last[channel.topic] = (message.log_time, message.data)
+    if "/feed" not in last or "/multibeam" not in last:
+        raise ValueError("it has no /feed and /multibeam setpoints")
+    feed = json.loads(last["/feed"][1])
+    mb = json.loads(last["/multibeam"][1])
+    p = np.array([feed["position"][k] for k in "xyz"], dtype=float)
+    v = np.array([feed["velocity"][k] for k in "xyz"], dtype=float)
+    return p, float(mb["angle"]), float(np.linalg.norm(v)), last["/feed"][0]

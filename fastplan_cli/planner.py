@@ -166,24 +166,79 @@ def _utc_full(t_ns: int) -> str:
 def _initial_position(request: Request, cfg: Config, end_state=None):
     sf = request.start_from
     if sf.kind == "park":
-        return cfg.park.copy(), 0.0
+        return cfg.park.copy(), 0.0, None
     if sf.kind == "xyz":
         p = np.array(sf.xyz, dtype=float)
         if np.linalg.norm(p) < 1.0:
             raise RequestError([sf.where.problem("the start position is within 1 m of the sphere "
                                                  "centre, where the feed axis is undefined; "
                                                  "give a point near the focal surface")])
-        return p, 0.0
+        return p, 0.0, None
     if sf.kind == "azza":
         if sf.za > cfg.max_zenith_angle:
             raise RequestError([sf.where.problem(
                 f"za {math.degrees(sf.za):.3f} deg is beyond the zenith-angle limit of "
                 f"{math.degrees(cfg.max_zenith_angle):g} deg")])
         s = astro.direction(sf.az, sf.za)
-        return -cfg.focal_surface_radius * np.asarray(s, dtype=float).reshape(3), 0.0
-    if end_state is None:
-        raise RequestError([sf.where.problem("no end state of an earlier plan was given")])
-    return end_state
+        return -cfg.focal_surface_radius * np.asarray(s, dtype=float).reshape(3), 0.0, None
+    if end_state is not None:
+        return end_state[0], end_state[1], None
+    from .mcap_io import read_end_state
+    path = Path(sf.plan)
+    if not path.is_absolute():
+        path = Path(request.file).parent / path
+    try:
+        p, angle, speed, t_end = read_end_state(path)
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise RequestError([sf.where.problem(f"cannot read the earlier plan {str(path)!r}: "
+                                             f"{why}; name an existing fastplan MCAP file")]) \
+            from None
+    if speed > 1e-9:
+        raise RequestError([sf.where.problem(f"the earlier plan {str(path)!r} ends with the feed "
+                                             f"moving at {speed * 1e3:.3f} mm/s; chain only "
+                                             "plans that end at rest")])
+    return p, angle, t_end
+
+
+def _track_stages(obs: Observation, start_ns: int, res: Resolved, eop, pos, angle, m_obs, rule):
+    """The segments of one track observed from ``start_ns``: observe, start, termination, and
+    the switch from ``pos`` (planned from t = 0, to be shifted); plus the instant the start
+    segment begins, its first position and the switch's duration (ns)."""
+    cfg, r = res.config, res.config.focal_surface_radius
+    end_ns = start_ns + (obs.end_ns - obs.start_ns)
+    obs = replace(obs, start_ns=start_ns)
+    lo = start_ns - int(OBS_MARGIN_S * NS)
+    hi = end_ns + int(OBS_MARGIN_S * NS)
+    track = astro.prepare_track(_target(obs), lo, hi, res.site, eop, res.atmosphere)
+    _check_zenith(obs, track, res, eop)
+    path = ChebyshevPath.fit(track.direction, lo, hi)
+    P = path_feed(path, r)
+    observe = observe_track(obs.name, obs.target, start_ns, end_ns, path, r, m_obs)
+    start = start_termination("start", P, start_ns, (start_ns - lo) / NS, cfg, obs.name,
+                              m_obs, rule)
+    term = start_termination("termination", P, end_ns, (end_ns - lo) / NS, cfg, obs.name,
+                             m_obs, rule)
+    ready = start.start_ns if start else start_ns
+    p1 = np.asarray((start or observe).feed(np.array([ready])).p[0])
+    legs = switch(pos, p1, 0, angle, m_obs, cfg, obs.name, rule)
+    need = sum(s.end_ns - s.start_ns for s in legs)
+    return observe, start, term, ready, p1, legs, need
+
+
+def _earliest_start(obs, res, eop, pos, angle, m_obs, rule, t_free: int) -> int:
+    """Earliest whole second at which ``obs`` could start after the feed is free at
+    ``t_free``: the target moves on the sky meanwhile, so iterate to a fixed point."""
+    t = obs.start_ns
+    for _ in range(20):
+        _, start, _, ready, _, _, need = _track_stages(obs, t, res, eop, pos, angle, m_obs,
+                                                         rule)
+        lead = t - ready
+        nxt = -(-(t_free + need + lead) // NS) * NS
+        if nxt <= t:
+            return t
+        t = nxt
+    return t
 
 
 def build_plan(request: Request, options: Options = Options(),
@@ -198,7 +253,7 @@ def build_plan(request: Request, options: Options = Options(),
     cfg = res.config
     r = cfg.focal_surface_radius
     rule = None
-    pos, angle = _initial_position(request, cfg, end_state)
+    pos, angle, not_before = _initial_position(request, cfg, end_state)
     segments: list[Segment] = []
     t_free: int | None = None
     prev_name = None
@@ -226,29 +281,15 @@ def build_plan(request: Request, options: Options = Options(),
             continue
         eop = earth_orientation(request, res, obs.start_ns)
         first_eop = first_eop or eop
-        lo = obs.start_ns - int(OBS_MARGIN_S * NS)
-        hi = obs.end_ns + int(OBS_MARGIN_S * NS)
-        track = astro.prepare_track(_target(obs), lo, hi, res.site, eop, res.atmosphere)
-        _check_zenith(obs, track, res, eop)
-        path = ChebyshevPath.fit(track.direction, lo, hi)
-        P = path_feed(path, r)
         m_obs = angle
-        observe = observe_track(obs.name, obs.target, obs.start_ns, obs.end_ns, path, r, m_obs)
-        start = start_termination("start", P, obs.start_ns, (obs.start_ns - lo) / NS, cfg,
-                                  obs.name, m_obs, rule)
-        term = start_termination("termination", P, obs.end_ns, (obs.end_ns - lo) / NS, cfg,
-                                 obs.name, m_obs, rule)
-        ready = start.start_ns if start else obs.start_ns
-        p1 = (start or observe).feed(np.array([ready]))
-        p1 = np.asarray(p1.p[0])
-        legs = switch(pos, p1, 0, angle, m_obs, cfg, obs.name, rule)
-        need = sum(s.end_ns - s.start_ns for s in legs)
+        tr = _track_stages(obs, obs.start_ns, res, eop, pos, angle, m_obs, rule)
+        observe, start, term, ready, p1, legs, need = tr
         if t_free is None:
             t0 = ((ready - need) // res.period_ns) * res.period_ns
         else:
             t0 = t_free
             if t0 + need > ready:
-                earliest = obs.start_ns + (t0 + need - ready)
+                earliest = _earliest_start(obs, res, eop, pos, angle, m_obs, rule, t_free)
                 raise InfeasibleError(
                     f"observation {obs.name!r}: the switch from {prev_name!r} takes "
                     f"{need / NS:.1f} s and the start segment "
@@ -274,6 +315,18 @@ def build_plan(request: Request, options: Options = Options(),
             pos = np.asarray(observe.feed(np.array([obs.end_ns])).p[0])
             t_free = obs.end_ns
         angle, prev_name = m_obs, obs.name
+    # The plan ends at rest on a grid instant, so that its last sample is its end state (and
+    # a later plan can chain from it).
+    end = segments[-1].end_ns
+    last = -(-end // res.period_ns) * res.period_ns
+    if last > end:
+        segments.append(hold(pos, angle, end, last, segments[-1].observation))
+    if not_before is not None and segments[0].start_ns < not_before:
+        raise InfeasibleError(
+            f"the plan would begin at {_utc_full(segments[0].start_ns)}, before the earlier plan "
+            f"it starts from ends ({_utc_full(not_before)}); start the first observation "
+            f"{(not_before - segments[0].start_ns) / NS:.1f} s later",
+            observation=request.observations[0].name)
     plan = Plan(tuple(segments), res.period_ns, {})
     first, n = plan.grid()
     if n > cfg.max_samples:
