@@ -52,3 +52,51 @@ def read_plan(path: Path) -> PlanData:
         for a in reader.iter_attachments():
             out.attachments[a.name] = a
     return out
+
+
+def _round(x):
+    if isinstance(x, float):
+        return float(f"{x:.10g}")
+    if isinstance(x, dict):
+        return {k: _round(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_round(v) for v in x]
+    return x
+
+
+def golden_dump(plan: PlanData, samples: int = 40) -> dict:
+    """A small human-readable summary of a plan for golden files: the segments, the metadata
+    that does not depend on the installation, and about ``samples`` evenly spaced setpoints."""
+    feed = plan.topics["/feed"]
+    n = len(feed)
+    idx = sorted(set(np.linspace(0, n - 1, min(n, samples)).round().astype(int).tolist()))
+    keep = ("format_version", "refraction", "pressure_hpa", "temperature_c", "humidity",
+            "rate_hz")
+    out = {"metadata": {k: plan.metadata["fastplan"][k] for k in keep},
+           "segments": [m for _, m in plan.topics["/segments"]], "samples": []}
+    for i in idx:
+        row = {"t_ns": feed[i][0]}
+        for topic in ("/feed", "/cable_robot", "/ab_rotator", "/multibeam"):
+            row[topic] = _round(plan.topics[topic][i][1])
+        out["samples"].append(row)
+    return out
+
+
+def compare(a, b, path="", atol=1e-6, rtol=1e-9) -> list[str]:
+    """Differences between two decoded dumps, numbers within atol + rtol |b|."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{path}: keys {sorted(set(a) ^ set(b))} differ"]
+        return [d for k in a for d in compare(a[k], b[k], f"{path}.{k}", atol, rtol)]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{path}: {len(a)} items against {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b))
+                for d in compare(x, y, f"{path}[{i}]", atol, rtol)]
+    if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or a is None:
+        return [] if a == b else [f"{path}: {a!r} != {b!r}"]
+    if isinstance(a, int) and isinstance(b, int) and path.endswith("_ns"):
+        return [] if abs(a - b) <= 1000 else [f"{path}: {a} != {b}"]
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return [] if abs(a - b) <= atol + rtol * abs(b) else [f"{path}: {a!r} != {b!r}"]
+    return [f"{path}: {a!r} != {b!r}"]
