@@ -97,6 +97,43 @@ def _flatten(messages: list[dict], schema: dict) -> dict:
     return out
 
 
+_MESSAGE = 0x05
+
+
+def _chunk_messages(f, chunk_indexes):
+    """(channel id, log_time, data) of every message in the file's chunks, in file order.
+
+    The mcap package's reader costs about 30 us a message in pure Python; messages here are
+    parsed straight from each decompressed chunk (MCAP spec: opcode u8, length u64, then a
+    Message's channel_id u16, sequence u32, log_time u64, publish_time u64, data)."""
+    import struct
+
+    import zstandard
+    unpack = struct.Struct("<BQ").unpack_from
+    head = struct.Struct("<HIQ").unpack_from
+    for ci in sorted(chunk_indexes, key=lambda c: c.chunk_start_offset):
+        f.seek(ci.chunk_start_offset)
+        record = f.read(ci.chunk_length)
+        # Chunk: opcode, length, start u64, end u64, uncompressed size u64, crc u32,
+        # compression (u32 length + text), records (u64 length + bytes).
+        pos = 1 + 8 + 8 + 8 + 8 + 4
+        (n,) = struct.unpack_from("<I", record, pos)
+        pos += 4 + n
+        (size,) = struct.unpack_from("<Q", record, pos)
+        body = record[pos + 8:pos + 8 + size]
+        if ci.compression == "zstd":
+            body = zstandard.ZstdDecompressor().decompress(
+                body, max_output_size=ci.uncompressed_size)
+        pos, end = 0, len(body)
+        while pos < end:
+            op, length = unpack(body, pos)
+            pos += 9
+            if op == _MESSAGE:
+                cid, _seq, log_time = head(body, pos)
+                yield cid, log_time, body[pos + 22:pos + length]
+            pos += length
+
+
 def read_plan(path: Path | str) -> PlanFile:
     """Read a plan written by :func:`fastplan_cli.mcap_io.write_plan`.
 
@@ -115,14 +152,28 @@ def read_plan(path: Path | str) -> PlanFile:
         with open(path, "rb") as f:
             reader = make_reader(f)
             library = reader.get_header().library
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                entry = raw.get(channel.topic)
-                if entry is None:
-                    entry = raw[channel.topic] = (schema.name if schema else "", [], [])
-                    schemas[channel.topic] = orjson.loads(schema.data) if schema and \
+            summary = reader.get_summary()
+            fast = summary is not None and summary.chunk_indexes and all(
+                c.compression in ("zstd", "") for c in summary.chunk_indexes)
+            if fast:
+                for cid, ch in summary.channels.items():
+                    schema = summary.schemas.get(ch.schema_id)
+                    raw[ch.topic] = (schema.name if schema else "", [], [])
+                    schemas[ch.topic] = orjson.loads(schema.data) if schema and \
                         schema.data else {}
-                entry[1].append(message.log_time)
-                entry[2].append(message.data)
+                for cid, log_time, data in _chunk_messages(f, summary.chunk_indexes):
+                    entry = raw[summary.channels[cid].topic]
+                    entry[1].append(log_time)
+                    entry[2].append(data)
+            else:
+                for schema, channel, message in reader.iter_messages(log_time_order=False):
+                    entry = raw.get(channel.topic)
+                    if entry is None:
+                        entry = raw[channel.topic] = (schema.name if schema else "", [], [])
+                        schemas[channel.topic] = orjson.loads(schema.data) if schema and \
+                            schema.data else {}
+                    entry[1].append(message.log_time)
+                    entry[2].append(message.data)
             for m in reader.iter_metadata():
                 if m.name == "fastplan":
                     meta = dict(m.metadata)
@@ -137,7 +188,7 @@ def read_plan(path: Path | str) -> PlanFile:
     for name, (schema_name, times, datas) in raw.items():
         t = np.array(times, dtype=np.int64)
         order = np.argsort(t, kind="stable")
-        messages = [orjson.loads(datas[i]) for i in order.tolist()]
+        messages = orjson.loads(b"[" + b",".join([datas[i] for i in order.tolist()]) + b"]")
         topics[name] = Topic(name, schema_name, t[order], _flatten(messages, schemas[name]))
     return PlanFile(path, library, topics, meta, attachments, schemas)
 

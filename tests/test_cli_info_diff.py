@@ -152,3 +152,23 @@ def test_unreadable_plans_are_usage_errors(tmp_path, plans):
     assert r.exit_code == 2
     assert r.stderr.startswith(f"error: {junk}: not a readable MCAP plan (")
     assert len(r.stderr.splitlines()) == 1
+
+
+def test_reader_matches_the_mcap_library(plans):
+    from planio import read_plan as library_read
+
+    ours, ref = read_plan(plans["a"]), library_read(plans["a"])
+    assert set(ours.topics) == set(ref.topics)
+    for name, topic in ours.topics.items():
+        assert topic.schema == ref.schemas[name][0]
+        assert topic.t_ns.tolist() == sorted(ref.times(name).tolist())
+    feed = ours.topics["/feed"]
+    assert np.array_equal(feed.vector("position"), ref.vec("/feed", "position"))
+    assert np.array_equal(feed.columns["ra"], ref.num("/feed", "ra"), equal_nan=True)
+    assert feed.columns["segment"].tolist() == ref.column("/feed", "segment")
+    cab = ours.topics["/cable_robot"]
+    assert np.array_equal(cab.array("cable_lengths"), ref.arr("/cable_robot", "cable_lengths"))
+    assert np.isnan(cab.array("cable_tensions")).all() and cab.array("cable_tensions").shape \
+        == (cab.count, 6)
+    assert ours.metadata == ref.metadata["fastplan"]
+    assert ours.attachments == {k: a.data for k, a in ref.attachments.items()}
