@@ -32,9 +32,13 @@ def _ruckig(starts, targets, lims, minimum_duration=None):
     inp.max_jerk = [lm.j_max for lm in lims]
     if minimum_duration is not None:
         inp.minimum_duration = minimum_duration
-    result = otg.calculate(inp, traj)
-    assert result == ruckig.Result.Working, result
-    return traj
+    try:
+        result = otg.calculate(inp, traj)
+    except ValueError:
+        # Ruckig's Python binding raises for error codes it does not enumerate (e.g. -101, an
+        # internal synchronisation failure); such rare cases are skipped and counted.
+        return None
+    return traj if result == ruckig.Result.Working else None
 
 
 def _case(rng):
@@ -59,6 +63,7 @@ def test_time_optimal_duration_matches_ruckig():
     for _ in range(N_CASES):
         s, t, lim = _case(rng)
         traj = _ruckig([s], [t], [lim])
+        assert traj is not None
         plan = min_time(s, t, lim)
         T, R = plan.profile.duration, traj.duration
         assert T <= R * 1.0001 + 1e-12 and T >= R - 1e-9, (s, t, lim, T, R)
@@ -76,13 +81,19 @@ def test_time_optimal_duration_matches_ruckig():
 
 def test_synchronised_duration_matches_ruckig():
     rng = np.random.default_rng(1010)
-    for _ in range(N_CASES // 10):
+    skipped = 0
+    n_cases = N_CASES // 10
+    for _ in range(n_cases):
         n = int(rng.integers(2, 5))
         cases = [_case(rng) for _ in range(n)]
         starts, targets, lims = zip(*cases)
         traj = _ruckig(starts, targets, lims)
+        if traj is None:
+            skipped += 1
+            continue
         sp = synchronise(starts, targets, lims)
         assert abs(sp.duration_s - traj.duration) <= 1e-6 * traj.duration + 1e-9
         for plan, t in zip(sp.plans, targets):
             e = plan.profile.end
             assert abs(e.p - t.p) <= 1e-9 and abs(e.v - t.v) <= 1e-9 and abs(e.a - t.a) <= 1e-9
+    assert skipped <= max(1, n_cases // 100)
