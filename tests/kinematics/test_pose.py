@@ -216,7 +216,8 @@ def test_cabin_rates_on_switches_respect_the_cabin_limits(cfg, rule):
         za = np.arccos(-p[:, 2] / cfg.focal_surface_radius)
         assert np.max(za) <= cfg.max_zenith_angle + 1e-12
         worst = np.maximum(worst, cabin_rates(rule.cabin_rotation, p, v, a, j))
-    # Measured: 0.071 deg/s, 0.0035 deg/s^2, 0.0007 deg/s^3 (limits 0.1, 0.01, 0.002).
+    # Measured: 0.071 deg/s, 0.0033 deg/s^2, 0.00065 deg/s^3 (limits 0.1, 0.01, 0.002); the
+    # rate reaches its limit at about 0.56 m/s (the fraction rule at about 0.76 m/s).
     assert worst[0] <= 0.8 * lim.speed
     assert worst[1] <= 0.5 * lim.acceleration
     assert worst[2] <= 0.5 * lim.jerk
