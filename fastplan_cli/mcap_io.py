@@ -79,8 +79,11 @@ CABLE_SCHEMA = _schema("fastplan.CableRobotSetpoint", {
                           "order, m"),
     "cable_rates": _six("time derivatives of the chord lengths, m/s"),
     "cable_accels": _six("second time derivatives of the chord lengths, m/s^2"),
-    "cable_tensions": _six("cable tensions at the cabin end, N (null until statics exist)",
-                           nullable=True),
+    "cable_tensions": _six("cable tensions at the cabin end (elastic catenary), N"),
+    "tower_tensions": _six("cable tensions at the tower exit points, N"),
+    "cable_unstrained_lengths": _six("unstrained rope length from tower exit point to cabin "
+                                     "anchor: what the winches pay out, m"),
+    "cable_sags": _six("largest vertical distance between chord and rope, m"),
 })
 
 AB_SCHEMA = _schema("fastplan.ABRotatorSetpoint", {
@@ -269,19 +272,59 @@ class PlanWriter:
         self._w.finish()
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, ValueError):
+        return True    # someone else's process (or unknowable): keep its file
+    return True
+
+
+def remove_stale_temporaries(path: Path) -> list[Path]:
+    """Remove temporary files of ``path`` left by writers that died (``SIGKILL``, power loss):
+    ``.NAME.PID.XXXX.tmp`` in the target's directory whose PID is not a live process on this
+    host. Files of live writers (a parallel batch worker, say) are kept. Returns those removed."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    prefix = f".{path.name}."
+    removed = []
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return removed
+    for name in sorted(names):
+        if not (name.startswith(prefix) and name.endswith(".tmp")):
+            continue
+        pid, _, rest = name[len(prefix):-len(".tmp")].partition(".")
+        if not (pid.isdigit() and rest) or int(pid) == os.getpid() or _pid_alive(int(pid)):
+            continue
+        try:
+            os.unlink(directory / name)
+            removed.append(directory / name)
+        except OSError:
+            pass
+    return removed
+
+
 class atomic:
-    """Write ``path`` atomically: a temporary file in the same directory, renamed over the target
-    only when complete (``os.replace``); on any error the temporary file is removed and the
-    target is untouched."""
+    """Write ``path`` atomically: a temporary file ``.NAME.PID.XXXX.tmp`` in the same directory,
+    renamed over the target only when complete (``os.replace``); on any error the temporary file
+    is removed and the target is untouched. A killed writer cannot remove its temporary file;
+    the next write of the same target removes those whose PID is dead
+    (:func:`remove_stale_temporaries`), so they do not pile up."""
 
     def __init__(self, path: Path):
         self.path = Path(path)
         self.tmp: Path | None = None
         self.stream = None
+        self.removed: list[Path] = []
 
     def __enter__(self):
         directory = self.path.parent if str(self.path.parent) else Path(".")
-        fd, name = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
+        self.removed = remove_stale_temporaries(self.path)
+        fd, name = tempfile.mkstemp(prefix=f".{self.path.name}.{os.getpid()}.", suffix=".tmp",
                                     dir=directory)
         self.tmp = Path(name)
         self.stream = os.fdopen(fd, "wb")
@@ -321,7 +364,8 @@ def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
              .number("cabin_tilt_azimuth", sp.cabin_tilt_azimuth)
              .number("cabin_tilt", sp.cabin_tilt).array("cable_lengths", sp.cable[0])
              .array("cable_rates", sp.cable[1]).array("cable_accels", sp.cable[2])
-             .array("cable_tensions", None))
+             .array("cable_tensions", sp.tensions).array("tower_tensions", sp.tower_tensions)
+             .array("cable_unstrained_lengths", sp.unstrained).array("cable_sags", sp.sags))
     ab = (Message(n).number("theta_a", sp.ab[0, :, 0]).number("theta_b", sp.ab[0, :, 1])
           .number("rate_a", sp.ab[1, :, 0]).number("rate_b", sp.ab[1, :, 1])
           .number("accel_a", sp.ab[2, :, 0]).number("accel_b", sp.ab[2, :, 1]))

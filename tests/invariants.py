@@ -1,0 +1,240 @@
+"""The invariant checker: what every plan must satisfy, checked on the plan as written.
+
+``check_plan(path_or_PlanData) -> list[str]`` reads a plan back from MCAP (``planio.read_plan``)
+with its ``config.json`` attachment and returns every violation found, one line each (empty:
+the plan is sound). It uses only the file: the chain of docs/output-format.md is re-implemented
+here with numpy rather than taken from ``fastplan_cli.kinematics``, so that a bug there cannot
+hide itself.
+
+Checked:
+- grid: every setpoint topic has the same instants, whole multiples of the sample period, one
+  period apart, the first at or after the plan's start and the last at or before its end;
+- segments: contiguous, of known kinds, each sample labelled with the segment that holds it (a
+  sample on a boundary belongs to the later segment);
+- feed speed, acceleration and jerk per segment kind against the config's limit set (observe,
+  start, termination, transition; switch_line and switch_focal -> switch; hold -> observe);
+- zenith angle of the axis (reported and recomputed) within the configured maximum; the axis
+  radial (``-p/|p|``) and of unit length; ra/dec given exactly on observing segments;
+- cabin tilt within range, and its angular rate from finite differences of the written
+  orientation within the cabin rate limit;
+- A-B rotator and multibeam: angles within range, reported rates and accelerations within
+  limits, finite differences of the angles agreeing with the reported rates, and jerk (not
+  written) from finite differences of the accelerations within the jerk limit;
+- forward kinematics closure: cabin pose + A-B angles give back the feed position and axis,
+  the control point and the cable chords;
+- continuity everywhere, so across every segment boundary: central differences of position
+  and velocity agree with the reported velocity and acceleration to within what the jerk limit
+  allows (``J h^2/6`` and ``J h/2``), and acceleration changes by at most ``J h`` a sample.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from planio import PlanData, read_plan
+
+SETPOINT_TOPICS = ("/feed", "/cable_robot", "/ab_rotator", "/multibeam")
+KINDS = ("observe", "start", "termination", "switch_line", "switch_focal", "hold", "transition")
+LIMIT_SET = {"observe": "observe", "start": "start", "termination": "termination",
+             "transition": "transition", "switch_line": "switch", "switch_focal": "switch",
+             "hold": "observe"}
+REL = 1e-9          # relative slack on limits (float rounding), as fastplan_cli.checks
+CLOSURE_M = 1e-9    # forward-kinematics closure, m
+CLOSURE_RAD = 1e-12
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
+                     np.stack([z, z, o], -1)], -2)
+
+
+def _ry(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
+                     np.stack([-s, z, c], -1)], -2)
+
+
+def _rx(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1),
+                     np.stack([z, s, c], -1)], -2)
+
+
+def _angle(a, b):
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+class _Report:
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def over(self, what: str, t: np.ndarray, values: np.ndarray, limit, unit: str = "",
+             scale: float = 1.0, abs_tol: float = 0.0):
+        """Record the first and the count of ``values > limit`` (limit scalar or array)."""
+        limit = np.broadcast_to(np.asarray(limit, dtype=float), np.shape(values))
+        bad = ~(values <= limit * (1 + REL) + abs_tol)        # NaN counts as bad
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            self.lines.append(f"{what}: {values[i] * scale:.9g}{unit} > {limit[i] * scale:.9g}"
+                              f"{unit} at t_ns={int(t[i])} ({int(bad.sum())} samples)")
+
+    def fail(self, message: str):
+        self.lines.append(message)
+
+
+def check_plan(plan: PlanData | str | Path, *, relative_fd: float = 1e-6) -> list[str]:
+    """Every invariant violated by ``plan`` (a path or :class:`planio.PlanData`), one line each.
+
+    ``relative_fd`` widens the finite-difference tolerances relative to the magnitudes involved
+    (the bounds derived from the jerk limits are exact for the sampled function; this covers
+    float rounding of positions of 160 m)."""
+    if not isinstance(plan, PlanData):
+        plan = read_plan(Path(plan))
+    r = _Report()
+    missing = [t for t in SETPOINT_TOPICS + ("/segments",) if t not in plan.topics]
+    if missing or "config.json" not in plan.attachments:
+        return [f"missing topics {missing} or the config.json attachment"]
+    cfg = json.loads(plan.attachments["config.json"].data)
+    meta = plan.metadata.get("fastplan", {})
+    period = round(1e9 / float(meta["rate_hz"])) if "rate_hz" in meta else cfg["period_ns"]
+    h = period / 1e9
+
+    # Grid
+    t = plan.times("/feed")
+    for topic in SETPOINT_TOPICS[1:]:
+        if not np.array_equal(plan.times(topic), t):
+            r.fail(f"grid: {topic} instants differ from /feed's")
+    if t.size == 0:
+        return r.lines + ["grid: no samples"]
+    if np.any(t % period):
+        r.fail(f"grid: {int(np.count_nonzero(t % period))} samples off the {period} ns grid")
+    if t.size > 1 and np.any(np.diff(t) != period):
+        r.fail(f"grid: gaps or repeats (steps {sorted(set(np.diff(t).tolist()))[:5]} ns)")
+
+    # Segments
+    segs = sorted((m for _, m in plan.topics["/segments"]), key=lambda m: m["start_ns"])
+    for a, b in zip(segs, segs[1:]):
+        if a["end_ns"] != b["start_ns"]:
+            r.fail(f"segments: {a['kind']} of {a['observation']!r} ends at {a['end_ns']}, "
+                   f"the next starts at {b['start_ns']}")
+    for s in segs:
+        if s["kind"] not in KINDS:
+            r.fail(f"segments: unknown kind {s['kind']!r}")
+        if not s["end_ns"] > s["start_ns"]:
+            r.fail(f"segments: {s['kind']} of {s['observation']!r} is empty or reversed")
+    start, end = segs[0]["start_ns"], segs[-1]["end_ns"]
+    first = -(-start // period) * period
+    last = end // period * period
+    if t[0] != first or t[-1] != last:
+        r.fail(f"grid: samples {t[0]}..{t[-1]}, expected {first}..{last} for the plan "
+               f"{start}..{end}")
+    starts = np.array([s["start_ns"] for s in segs], dtype=np.int64)
+    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segs) - 1)
+    kind = np.array(plan.column("/feed", "segment"))
+    name = np.array(plan.column("/feed", "observation"))
+    want_kind = np.array([segs[i]["kind"] for i in k])
+    want_name = np.array([segs[i]["observation"] for i in k])
+    bad = (kind != want_kind) | (name != want_name)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        r.fail(f"segments: sample at t_ns={t[i]} is labelled {kind[i]} of {name[i]!r}, its "
+               f"segment is {want_kind[i]} of {want_name[i]!r} ({int(bad.sum())} samples)")
+
+    # Feed limits per segment kind
+    p, v, a, j = (plan.vec("/feed", q) for q in ("position", "velocity", "acceleration", "jerk"))
+    feed_limits = cfg["limits"]["feed"]
+    for q, vec, unit in (("speed", v, " mm/s"), ("acceleration", a, " mm/s^2"),
+                         ("jerk", j, " mm/s^3")):
+        lim = np.array([feed_limits[LIMIT_SET.get(x, "observe")][q] for x in kind])
+        r.over(f"feed {q}", t, np.linalg.norm(vec, axis=1), lim, unit, 1e3)
+    jlim = np.array([feed_limits[LIMIT_SET.get(x, "observe")]["jerk"] for x in kind])
+
+    # Axis and zenith angle
+    axis = plan.vec("/feed", "axis")
+    za_max = cfg["max_zenith_angle"]
+    za = plan.num("/feed", "zenith_angle")
+    r.over("zenith angle (reported)", t, za, za_max, " deg", 180 / math.pi)
+    r.over("zenith angle (of the axis)", t, _angle(axis, np.array([0.0, 0.0, 1.0])), za_max,
+           " deg", 180 / math.pi, 1e-12)
+    r.over("axis not radial", t, _angle(axis, -p), 0.0, " rad", 1.0, CLOSURE_RAD)
+    r.over("axis length error", t, np.abs(np.linalg.norm(axis, axis=1) - 1), 0.0, "", 1.0,
+           1e-12)
+    ra = plan.num("/feed", "ra")
+    observing = kind == "observe"
+    if np.any(np.isnan(ra) == observing):
+        r.fail("feed: ra/dec must be given on observe samples and only there")
+
+    # Cabin
+    lim = cfg["limits"]
+    phi = plan.num("/cable_robot", "cabin_tilt_azimuth")
+    theta = plan.num("/cable_robot", "cabin_tilt")
+    r.over("cabin tilt", t, np.abs(theta), lim["cabin"]["max_tilt"], " deg", 180 / math.pi)
+    Rc = _rz(phi) @ _ry(theta) @ _rz(-phi)
+    if t.size > 1:
+        rel = np.einsum("nij,nkj->nik", Rc[1:], Rc[:-1])
+        ang = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1))
+        r.over("cabin angular rate (finite differences)", t[1:], ang / h,
+               lim["cabin"]["speed"], " deg/s", 180 / math.pi, 1e-9)
+
+    # A-B rotator and multibeam
+    for mech, cols, L in (
+            ("A-B axis A", ("theta_a", "rate_a", "accel_a"), lim["ab_rotator"]),
+            ("A-B axis B", ("theta_b", "rate_b", "accel_b"), lim["ab_rotator"]),
+            ("multibeam", ("angle", "rate", "accel"), lim["multibeam"])):
+        topic = "/ab_rotator" if mech.startswith("A-B") else "/multibeam"
+        ang, rate, acc = (plan.num(topic, c) for c in cols)
+        r.over(f"{mech} angle", t, np.abs(ang), L["range"], " deg", 180 / math.pi)
+        r.over(f"{mech} rate", t, np.abs(rate), L["speed"], " deg/s", 180 / math.pi)
+        r.over(f"{mech} acceleration", t, np.abs(acc), L["acceleration"], " deg/s^2",
+               180 / math.pi)
+        if t.size > 2:
+            fd = (ang[2:] - ang[:-2]) / (2 * h)
+            tol = L["jerk"] * h * h / 6 + relative_fd * np.abs(rate[1:-1]) + 1e-12
+            r.over(f"{mech} rate vs finite differences of the angle", t[1:-1],
+                   np.abs(fd - rate[1:-1]), tol, " deg/s", 180 / math.pi)
+            r.over(f"{mech} jerk (finite differences of the acceleration)", t[1:],
+                   np.abs(np.diff(acc)) / h, L["jerk"], " deg/s^3", 180 / math.pi, 1e-12)
+
+    # Forward kinematics closure
+    center = plan.vec("/cable_robot", "cabin_center")
+    ta, tb = plan.num("/ab_rotator", "theta_a"), plan.num("/ab_rotator", "theta_b")
+    alpha = cfg["ab_alpha"]
+    Rab = _rz(np.full_like(ta, alpha)) @ _ry(ta) @ _rx(tb) @ _rz(np.full_like(ta, -alpha))
+    control = center + Rc @ np.asarray(cfg["ab_offset"], dtype=float)
+    Rf = Rc @ Rab
+    feed = control + Rf @ np.asarray(cfg["feed_offset"], dtype=float)
+    r.over("FK closure: feed position", t, np.linalg.norm(feed - p, axis=1), 0.0, " m", 1.0,
+           CLOSURE_M)
+    r.over("FK closure: feed axis", t, _angle(Rf[:, :, 2], axis), 0.0, " rad", 1.0, CLOSURE_RAD)
+    r.over("FK closure: control point", t,
+           np.linalg.norm(control - plan.vec("/cable_robot", "control_point"), axis=1), 0.0,
+           " m", 1.0, CLOSURE_M)
+    towers, anchors = np.asarray(cfg["towers"]), np.asarray(cfg["anchors"])
+    chords = np.linalg.norm(towers[None] - (center[:, None, :] +
+                                            np.einsum("nij,kj->nki", Rc, anchors)), axis=-1)
+    r.over("FK closure: cable lengths", t, np.max(np.abs(
+        chords - plan.arr("/cable_robot", "cable_lengths")), axis=1), 0.0, " m", 1.0, CLOSURE_M)
+
+    # Continuity of position, velocity and acceleration (every sample, so every boundary)
+    if t.size > 2:
+        J = np.maximum.reduce([jlim[:-2], jlim[1:-1], jlim[2:]])
+        fd_v = (p[2:] - p[:-2]) / (2 * h)
+        fd_a = (v[2:] - v[:-2]) / (2 * h)
+        vm, am = np.linalg.norm(v[1:-1], axis=1), np.linalg.norm(a[1:-1], axis=1)
+        r.over("continuity: velocity vs finite differences of position", t[1:-1],
+               np.linalg.norm(fd_v - v[1:-1], axis=1),
+               J * h * h / 6 + relative_fd * vm + 1e-12, " mm/s", 1e3)
+        r.over("continuity: acceleration vs finite differences of velocity", t[1:-1],
+               np.linalg.norm(fd_a - a[1:-1], axis=1),
+               J * h / 2 + relative_fd * am + 1e-12, " mm/s^2", 1e3)
+        r.over("continuity: acceleration step", t[1:], np.linalg.norm(np.diff(a, axis=0), axis=1),
+               np.maximum(jlim[1:], jlim[:-1]) * h, " mm/s^2", 1e3, 1e-12)
+    return r.lines
