@@ -57,7 +57,12 @@ def test_info_json(plans):
             assert 0 <= e[q]["peak"] <= e[q]["limit"] * (1 + 1e-9)
     # Sidereal tracking: about 15 arcsec/s of 162 m, i.e. near 12 mm/s at most.
     assert 5e-3 < feed["observe"]["speed"]["peak"] < 13e-3
-    assert info["cables"]["tensions"] == {"min": None, "max": None}
+    tensions = plan.topics["/cable_robot"].array("cable_tensions")
+    if np.isnan(tensions).all():      # statics not planned: null tensions
+        assert info["cables"]["tensions"] == {"min": None, "max": None}
+    else:
+        assert info["cables"]["tensions"] == {"min": np.nanmin(tensions),
+                                              "max": np.nanmax(tensions)}
     lengths = plan.topics["/cable_robot"].array("cable_lengths")
     assert info["cables"]["lengths"] == {"min": lengths.min(), "max": lengths.max()}
     theta_a = plan.topics["/ab_rotator"].columns["theta_a"]
@@ -74,7 +79,8 @@ def test_info_text(plans):
     assert "  src              2026-12-13T16:00:00.000Z to 2026-12-13T16:02:00.000Z  observe " \
            "120 s" in lines
     assert any(line.startswith("  observe       [observe] speed ") for line in lines)
-    assert "  tension not planned (null)" in lines
+    tension = next(line for line in lines if line.startswith("  tension "))
+    assert tension == "  tension not planned (null)" or tension.endswith(" kN")
     assert f"  request_sha256: {read_plan(plans['a']).metadata['request_sha256']}" in lines
     assert invoke("info", plans["a"], "-q").output == ""
 
@@ -168,7 +174,10 @@ def test_reader_matches_the_mcap_library(plans):
     assert feed.columns["segment"].tolist() == ref.column("/feed", "segment")
     cab = ours.topics["/cable_robot"]
     assert np.array_equal(cab.array("cable_lengths"), ref.arr("/cable_robot", "cable_lengths"))
-    assert np.isnan(cab.array("cable_tensions")).all() and cab.array("cable_tensions").shape \
-        == (cab.count, 6)
+    assert cab.array("cable_tensions").shape == (cab.count, 6)
+    tensions = [[np.nan] * 6 if m is None else m for m in ref.column("/cable_robot",
+                                                                      "cable_tensions")]
+    assert np.array_equal(cab.array("cable_tensions"), np.array(tensions, dtype=float),
+                          equal_nan=True)
     assert ours.metadata == ref.metadata["fastplan"]
     assert ours.attachments == {k: a.data for k, a in ref.attachments.items()}
