@@ -61,8 +61,9 @@ def main(argv=None) -> int:
     rope = statics.Rope(cfg.cable_linear_density, cfg.cable_ea)
     model = pose.TensionModel(cfg.geometry, cfg.cabin_mass, cfg.cabin_com, rope,
                               cfg.tension_min, cfg.tension_max)
-    # --quick builds the rule on a coarse grid with a low degree (tests): same shape, rougher.
-    fit = {"grid": 13, "degree": 6} if args.quick else {}
+    # --quick builds the rule on a coarse grid with a low degree, on the focal surface only
+    # (for tests): the same curve, rougher.
+    fit = {"grid": 13, "degree": 6, "radial_offsets": (0.0,)} if args.quick else {}
     t0 = time.perf_counter()
     optimal = pose.build_optimal_rule(cfg.geometry, cfg.cabin_mass, cfg.cabin_com, rope,
                                       cfg.tension_min, cfg.tension_max,

@@ -29,18 +29,20 @@ the smallest cabin-end tension stays above about 138 kN, against 102 kN for ``fr
 k = 0.35 (``scripts/pose_curve.py`` prints the curve).
 
 Representation. The optimum is solved on a Cartesian grid of the feed's ``(x, y)`` over the
-focal cap (tilt and azimuth are singular at the zenith) and fitted by least squares as
+focal cap (tilt and azimuth are singular at the zenith), on the focal surface and on two
+spheres about it (12 m above, 8 m below: the radial switch lines from start and park points),
+and fitted by least squares as
 
-    rv(s) = g(u, v) (z x s) + h(u, v) (s_x, s_y, 0),     R_C = exp([rv]x),
-    (u, v) = -(s_x, s_y) / sin(za_fit),                 (the feed's x, y over r sin(za_fit))
+    rv(p) = g(u, v, w) (z x s) + h(u, v, w) (s_x, s_y, 0),     R_C = exp([rv]x),
+    (u, v) = -(s_x, s_y) / sin(za_fit),   w = (|p| - r_mid) / r_half,   s = -p / |p|,
 
-with ``g`` and ``h`` polynomials of total degree ``degree`` in products of Chebyshev
-polynomials ``T_i(u) T_j(v)``. Both vector fields vanish at the zenith and are polynomial in
-``s``, so ``rv`` (and ``R_C``) is smooth everywhere including the zenith; ``g`` alone is the
-tilt about the feed's own axis (``g = k theta / sin theta`` is the fraction rule), ``h`` turns the
-cabin's tilt axis away from the feed's. The feed axis is ``s = -p / |p|`` everywhere (see
-docs/design.md), so the rule is a function of the direction only; the fit extends ``margin``
-beyond the workspace so that derivative stencils at the edge stay on fitted ground.
+with ``g`` and ``h`` sums of Chebyshev products ``T_i(u) T_j(v) T_k(w)``, ``i + j <= degree``
+and ``k`` up to the number of radial layers less one. Both vector fields vanish at the zenith
+and are polynomial in ``s``, so ``rv`` (and ``R_C``) is smooth everywhere including the zenith;
+``g`` alone is the tilt about the feed's own axis (``g = k theta / sin theta`` is the fraction
+rule), ``h`` turns the cabin's tilt axis away from the feed's. On the focal surface ``(u, v)``
+is the feed's ``(x, y)`` over ``r sin(za_fit)``; the fit extends ``margin`` beyond the
+workspace so that derivative stencils at the edge stay on fitted ground.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ import numpy as np
 from ..errors import InfeasibleError
 from .chain import Geometry, cabin_rotation_fraction, feed_axis, inverse
 from .rotations import rotation_from_vector
+from .catenary import Catenary
 from .statics import G_STANDARD, Rope, catenary_statics, center_of_mass
 
 
@@ -127,30 +130,31 @@ class OptimalRule:
     """
 
     exponents: np.ndarray   # (M, 2) int: basis term k is T_i(u) T_j(v), (i, j) = exponents[k]
-    g_coef: np.ndarray      # (M,) tilt towards the feed, rad per unit |z x s|
-    h_coef: np.ndarray      # (M,) tilt about the radial axis, rad per unit |z x s|
+    g_coef: np.ndarray      # (R, M) tilt towards the feed, rad per unit |z x s|; row j: T_j(w)
+    h_coef: np.ndarray      # (R, M) tilt about the radial axis, rad per unit |z x s|
     sin_fit_za: float       # sin of the zenith angle at which (u, v) reaches the unit circle
+    radial_mid: float       # w = (|p| - radial_mid) / radial_half spans the fitted shell, m
+    radial_half: float      # m
     max_za: float           # workspace zenith angle the rule was built for, rad
     width: float            # soft-min width used in the criterion, N
     fit_error: float        # largest |rv_fit - rv_optimum| over the build grid, rad
 
     name = "optimal"
 
-    def coordinates(self, s: np.ndarray):
-        """Normalised fit coordinates ``(u, v)`` of feed axes ``s`` (N, 3)."""
-        return -s[:, 0] / self.sin_fit_za, -s[:, 1] / self.sin_fit_za
-
     def tilt_functions(self, p: np.ndarray):
         """``(g, h)`` (N,) at feed positions ``p`` (N, 3): rad per unit ``|z x s|``."""
-        s = feed_axis(np.atleast_2d(np.asarray(p, float)))
-        b = _basis(*self.coordinates(s), self.exponents)
-        return b @ self.g_coef, b @ self.h_coef
+        p = np.atleast_2d(np.asarray(p, float))
+        s = feed_axis(p)
+        B = _basis(-s[:, 0] / self.sin_fit_za, -s[:, 1] / self.sin_fit_za, self.exponents)
+        w = (np.linalg.norm(p, axis=-1) - self.radial_mid) / self.radial_half
+        P = _chebyshev(w, self.g_coef.shape[0] - 1)
+        return np.sum((B @ self.g_coef.T) * P, axis=-1), np.sum((B @ self.h_coef.T) * P, axis=-1)
 
     def rotation_vector(self, p: np.ndarray) -> np.ndarray:
         """Cabin rotation vector (N, 3), rad (horizontal: torsion 0)."""
-        s = feed_axis(np.atleast_2d(np.asarray(p, float)))
-        b = _basis(*self.coordinates(s), self.exponents)
-        g, h = b @ self.g_coef, b @ self.h_coef
+        p = np.atleast_2d(np.asarray(p, float))
+        s = feed_axis(p)
+        g, h = self.tilt_functions(p)
         return np.stack([-g * s[:, 1] + h * s[:, 0], g * s[:, 0] + h * s[:, 1],
                          np.zeros(s.shape[0])], axis=-1)
 
@@ -168,6 +172,7 @@ class OptimalRule:
         """Plain JSON-able form (for caching the built rule beside its config)."""
         return {"exponents": self.exponents.tolist(), "g_coef": self.g_coef.tolist(),
                 "h_coef": self.h_coef.tolist(), "sin_fit_za": self.sin_fit_za,
+                "radial_mid": self.radial_mid, "radial_half": self.radial_half,
                 "max_za": self.max_za, "width": self.width, "fit_error": self.fit_error}
 
     @staticmethod
@@ -175,7 +180,9 @@ class OptimalRule:
         return OptimalRule(exponents=np.asarray(d["exponents"], dtype=int),
                            g_coef=np.asarray(d["g_coef"], float),
                            h_coef=np.asarray(d["h_coef"], float),
-                           sin_fit_za=float(d["sin_fit_za"]), max_za=float(d["max_za"]),
+                           sin_fit_za=float(d["sin_fit_za"]),
+                           radial_mid=float(d["radial_mid"]),
+                           radial_half=float(d["radial_half"]), max_za=float(d["max_za"]),
                            width=float(d["width"]), fit_error=float(d["fit_error"]))
 
 
@@ -202,14 +209,19 @@ class TensionModel:
     width: float = 20.0e3        # soft-min width, N
     g: float = G_STANDARD        # m/s^2
 
+    def statics(self, p: np.ndarray, rv: np.ndarray, initial: Catenary | None = None):
+        """Catenary statics (:class:`.statics.CableStatics`, NaN where the balance fails) at
+        feed positions ``p`` (N, 3), m, with cabin rotation vectors ``rv`` (N, 3), rad;
+        ``initial``: ropes of nearby poses to start Newton from."""
+        pose = inverse(p, self.geometry, rotation_from_vector(rv))
+        com = center_of_mass(pose.cabin_center, pose.cabin_rotation, self.com_offset)
+        return catenary_statics(pose.anchor_points, self.geometry.towers, com, self.mass,
+                                self.rope, self.g, initial=initial, strict=False)
+
     def tensions(self, p: np.ndarray, rv: np.ndarray) -> np.ndarray:
         """Cabin-end catenary tensions (N, 6), N, at feed positions ``p`` (N, 3), m, with cabin
         rotation vectors ``rv`` (N, 3), rad; NaN where the balance fails."""
-        pose = inverse(p, self.geometry, rotation_from_vector(rv))
-        com = center_of_mass(pose.cabin_center, pose.cabin_rotation, self.com_offset)
-        res = catenary_statics(pose.anchor_points, self.geometry.towers, com, self.mass,
-                               self.rope, self.g, strict=False)
-        return res.cabin_tension
+        return self.statics(p, rv).cabin_tension
 
     def score(self, T: np.ndarray) -> np.ndarray:
         """Soft-min (N) of the margins of tensions ``T`` (N, 6), N, to the working range; -inf
@@ -245,18 +257,33 @@ def optimal_rotation_vectors(p: np.ndarray, model: TensionModel, max_iter: int =
     n_ax, m_ax = _horizontal_frame(s)
     theta = np.arctan2(np.hypot(s[:, 0], s[:, 1]), s[:, 2])
 
-    def score_at(idx, a, b):
+    ropes = None   # (H, V, L0) (N, 6) of each position's current pose, to warm-start Newton
+
+    def score_at(idx, a, b, keep=False):
         k = a.shape[1]
         rv = a[..., None] * n_ax[idx, None, :] + b[..., None] * m_ax[idx, None, :]
-        T = model.tensions(np.repeat(p[idx], k, axis=0), rv.reshape(-1, 3))
-        return model.score(T).reshape(a.shape)
+        initial = None
+        if ropes is not None:
+            H, V, L0 = (np.repeat(x[idx], k, axis=0) for x in ropes)
+            if np.all(np.isfinite(H)):
+                w = model.rope.mass_per_length * model.g
+                initial = Catenary(H, V, L0, np.full_like(H, w),
+                                   np.full_like(H, model.rope.stiffness),
+                                   np.zeros(H.shape, dtype=int))
+        res = model.statics(np.repeat(p[idx], k, axis=0), rv.reshape(-1, 3), initial)
+        f = model.score(res.cabin_tension).reshape(a.shape)
+        if keep:
+            return f, res
+        return f
 
     everyone = np.arange(npos)
     fractions = np.linspace(0.0, 0.6, 13)
     start = score_at(everyone, theta[:, None] * fractions, np.zeros((npos, fractions.size)))
     a = np.minimum(theta * fractions[np.argmax(start, axis=-1)], max_tilt)
     b = np.zeros(npos)
-    f0 = score_at(everyone, a[:, None], b[:, None])[:, 0]
+    f0, res = score_at(everyone, a[:, None], b[:, None], keep=True)
+    f0 = f0[:, 0]
+    ropes = (res.horizontal_force, res.vertical_force, res.unstrained_length)
     radius = np.full(npos, np.deg2rad(1.0))
     active = np.ones(npos, dtype=bool)
     d = step
@@ -284,8 +311,12 @@ def optimal_rotation_vectors(p: np.ndarray, model: TensionModel, max_iter: int =
         ca, cb = ai + scale * sa, bi + scale * sb
         over = np.maximum(np.hypot(ca, cb) / max_tilt, 1.0)
         ca, cb = ca / over, cb / over
-        fc = score_at(idx, ca[:, None], cb[:, None])[:, 0]
+        fc, res = score_at(idx, ca[:, None], cb[:, None], keep=True)
+        fc = fc[:, 0]
         better = fc > fi
+        for mine, new in zip(ropes, (res.horizontal_force, res.vertical_force,
+                                     res.unstrained_length)):
+            mine[idx] = np.where(better[:, None], new, mine[idx])
         moved = np.hypot(ca - ai, cb - bi)
         a[idx] = np.where(better, ca, ai)
         b[idx] = np.where(better, cb, bi)
@@ -308,62 +339,83 @@ def cap_grid(n: int, fit_za: float):
     return u, v, np.stack([sx, sy, np.sqrt(1.0 - sx * sx - sy * sy)], axis=-1)
 
 
-def fit_rule(s: np.ndarray, rv: np.ndarray, degree: int, sin_fit_za: float, max_za: float,
+def fit_rule(p: np.ndarray, rv: np.ndarray, degree: int, sin_fit_za: float, radial_mid: float,
+             radial_half: float, radial_degree: int, max_za: float,
              width: float) -> OptimalRule:
     """Least-squares fit of ``rv = g (z x s) + h (s_x, s_y, 0)`` to rotation vectors ``rv``
-    (N, 3) at feed axes ``s`` (N, 3); returns the :class:`OptimalRule`."""
+    (N, 3) at feed positions ``p`` (N, 3), m, with ``g`` and ``h`` polynomials of total
+    ``degree`` in ``(u, v)`` times Chebyshev polynomials up to ``radial_degree`` in
+    ``w = (|p| - radial_mid) / radial_half``; returns the :class:`OptimalRule`."""
+    s = feed_axis(p)
     exps = _exponents(degree)
     B = _basis(-s[:, 0] / sin_fit_za, -s[:, 1] / sin_fit_za, exps)
+    P = _chebyshev((np.linalg.norm(p, axis=-1) - radial_mid) / radial_half, radial_degree)
+    BP = (P[:, :, None] * B[:, None, :]).reshape(B.shape[0], -1)
     # rv_x = -s_y g + s_x h, rv_y = s_x g + s_y h: one linear system in (g, h) coefficients.
-    A = np.block([[-s[:, 1:2] * B, s[:, 0:1] * B], [s[:, 0:1] * B, s[:, 1:2] * B]])
+    A = np.block([[-s[:, 1:2] * BP, s[:, 0:1] * BP], [s[:, 0:1] * BP, s[:, 1:2] * BP]])
     y = np.concatenate([rv[:, 0], rv[:, 1]])
     coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-    m = exps.shape[0]
+    k = BP.shape[1]
     resid = (A @ coef - y).reshape(2, -1)
-    err = float(np.max(np.hypot(resid[0], resid[1])))
-    return OptimalRule(exponents=exps, g_coef=coef[:m], h_coef=coef[m:],
-                       sin_fit_za=float(sin_fit_za), max_za=float(max_za), width=float(width),
-                       fit_error=err)
+    shape = (radial_degree + 1, exps.shape[0])
+    return OptimalRule(exponents=exps, g_coef=coef[:k].reshape(shape),
+                       h_coef=coef[k:].reshape(shape), sin_fit_za=float(sin_fit_za),
+                       radial_mid=float(radial_mid), radial_half=float(radial_half),
+                       max_za=float(max_za), width=float(width),
+                       fit_error=float(np.max(np.hypot(resid[0], resid[1]))))
 
 
 def build_optimal_rule(geometry: Geometry, mass: float, com_offset, rope: Rope,
                        tension_min: float, tension_max: float, radius: float = 162.15,
                        max_za: float = np.deg2rad(40.0), grid: int = 25, degree: int = 8,
                        width: float = 20.0e3, max_tilt: float | None = None,
-                       margin: float = np.deg2rad(2.0), g: float = G_STANDARD) -> OptimalRule:
+                       radial_offsets=(-12.0, 0.0, 8.0), margin: float = np.deg2rad(2.0),
+                       g: float = G_STANDARD) -> OptimalRule:
     """Build ``rule: optimal`` for a cable robot (module docstring): solve the criterion on a
     ``grid`` x ``grid`` Cartesian grid of the feed's ``(x, y)`` over the cap out to
-    ``max_za + margin`` (rad) on the focal surface of ``radius`` (m), and fit polynomials of
-    total ``degree``.
+    ``max_za + margin`` (rad), on the focal surface of ``radius`` (m) and on spheres
+    ``radial_offsets`` (m, negative above it) about it, and fit polynomials of total ``degree``
+    in ``(x, y)`` and of degree ``len(radial_offsets) - 1`` in the radius.
+
+    The radial layers are there for the straight switch lines off the surface (from a start
+    position or a park point), which run radially: 10 m above the surface the optimum tilts the
+    cabin about 2 deg less than on it, and the surface's tilts there would cost 100 kN of the
+    slackest tension. Between and beyond the layers the rule interpolates and extrapolates.
 
     ``mass`` (kg) and ``com_offset`` ((3,), cabin frame, m) describe everything the cables
     carry; ``rope`` the cables; ``tension_min``, ``tension_max`` (N) the working range; ``width``
-    (N) the soft-min width; ``max_tilt`` (rad, optional) the cabin's tilt range: the optimum is
-    sought with the tilt at most ``max_tilt - TILT_HEADROOM``, and the fitted rule is checked
-    against ``max_tilt``. (A tilt margin inside the soft-min instead bends the whole field near
-    the limit and fits worse.) At the defaults it takes 2-3 s; deterministic. Raises
-    :class:`InfeasibleError` if the balance fails at a grid point for every tilt tried, or if
-    the fitted rule puts a cable outside the working range or the cabin beyond ``max_tilt`` on
-    the workspace part of the grid.
+    (N) the soft-min width; ``g`` (m/s^2) gravity; ``max_tilt`` (rad, optional) the cabin's
+    tilt range: the optimum is sought with the tilt at most ``max_tilt - TILT_HEADROOM``, and the
+    fitted rule is checked against ``max_tilt``. (A tilt margin inside the soft-min instead
+    bends the whole field near the limit and fits worse.) Deterministic; a few seconds.
+
+    Raises :class:`InfeasibleError` if the balance fails at a grid point for every tilt tried,
+    or if, over the workspace part of the grid, the fitted rule puts a cable outside the working
+    range on the focal surface or the cabin beyond ``max_tilt``.
     """
     model = TensionModel(geometry, float(mass), np.asarray(com_offset, float), rope,
                          float(tension_min), float(tension_max), float(width), float(g))
     fit_za = float(max_za + margin)
     _, _, s = cap_grid(grid, fit_za)
+    offsets = np.asarray(radial_offsets, float)
+    radii = np.repeat(radius + offsets, s.shape[0])
+    p = -radii[:, None] * np.tile(s, (offsets.size, 1))
     cap = np.inf if max_tilt is None else max_tilt - TILT_HEADROOM
-    best = optimal_rotation_vectors(-radius * s, model, max_tilt=cap)
+    best = optimal_rotation_vectors(p, model, max_tilt=cap)
     ok = np.isfinite(best.score)
     if not ok.all():
         raise InfeasibleError(
             f"pose rule 'optimal': no cabin tilt balances the cabin with healthy cables at "
-            f"{int((~ok).sum())} of {ok.size} grid points out to {np.rad2deg(fit_za):.1f} deg; "
-            "check the cable robot's geometry and mass", mechanism="cables",
+            f"{int((~ok).sum())} of {ok.size} grid points out to {np.rad2deg(fit_za):.1f} deg "
+            f"and {offsets.min():+g} to {offsets.max():+g} m off the focal surface; check the "
+            "cable robot's geometry and mass, or the radial offsets", mechanism="cables",
             quantity="catenary equilibrium")
-    rule = fit_rule(s, best.rotation_vector, degree, np.sin(fit_za), max_za, width)
+    lo, hi = radius + offsets.min(), radius + offsets.max()
+    rule = fit_rule(p, best.rotation_vector, degree, np.sin(fit_za), 0.5 * (lo + hi),
+                    max(0.5 * (hi - lo), 1.0), offsets.size - 1, max_za, width)
     za = np.arctan2(np.hypot(s[:, 0], s[:, 1]), s[:, 2])
-    p = -radius * s[za <= max_za + 1e-12]
-    rv = rule.rotation_vector(p)
-    T = model.tensions(p, rv)
+    p_work = -radius * s[za <= max_za + 1e-12]
+    T = model.tensions(p_work, rule.rotation_vector(p_work))
     if not np.all(np.isfinite(T)) or T.min() < tension_min or T.max() > tension_max:
         bad = float(np.nanmin(T)) if not np.all(T >= tension_min) else float(np.nanmax(T))
         raise InfeasibleError(
@@ -373,9 +425,11 @@ def build_optimal_rule(geometry: Geometry, mass: float, com_offset, rope: Rope,
             mechanism="cables", quantity="cable tension", value=bad,
             limit=float(tension_min if bad < tension_min else tension_max))
     if max_tilt is not None:
-        # The tilt is cheap to evaluate: check it on a grid four times finer than the build's.
+        # The tilt is cheap to evaluate: check it on a grid four times finer than the build's,
+        # over the whole radial shell.
         _, _, fine = cap_grid(4 * grid, max_za)
-        tilt = float(np.max(np.linalg.norm(rule.rotation_vector(-radius * fine), axis=-1)))
+        tilt = max(float(np.max(np.linalg.norm(rule.rotation_vector(-r * fine), axis=-1)))
+                   for r in (lo, radius, hi))
         if tilt > max_tilt:
             raise InfeasibleError(
                 f"pose rule 'optimal': the fitted cabin tilt reaches {np.rad2deg(tilt):.2f} "

@@ -31,7 +31,7 @@ def model(cfg):
 
 @pytest.fixture(scope="module")
 def rule(cfg, model):
-    """The default build (about 2 s), shared by the module."""
+    """The default build (a few seconds), shared by the module."""
     return pose.build_optimal_rule(cfg.geometry, cfg.cabin_mass, cfg.cabin_com, model.rope,
                                    cfg.tension_min, cfg.tension_max,
                                    radius=cfg.focal_surface_radius, max_za=cfg.max_zenith_angle,
@@ -70,6 +70,19 @@ def test_optimal_keeps_tensions_healthier_than_fraction(cfg, model, rule):
     assert T_opt.min() > 135e3
 
 
+@pytest.mark.parametrize("offset", [-10.0, 5.0])
+def test_optimal_holds_off_the_focal_surface(cfg, model, rule, offset):
+    """Switch lines from a start or park point run radially off the surface: 10 m above it
+    the surface's tilts would leave 42 kN (fraction: 91 kN); the radial fit keeps 150 kN."""
+    s = chain.feed_axis(cap_points(cfg, 15))
+    p = -(cfg.focal_surface_radius + offset) * s
+    T_opt = model.tensions(p, rule.rotation_vector(p))
+    T_frac = model.tensions(p, pose.FractionRule(0.35).rotation_vector(p))
+    assert T_opt.min() >= T_frac.min() + 10e3
+    assert T_opt.min() >= cfg.tension_min and T_opt.max() <= cfg.tension_max
+    assert np.max(np.linalg.norm(rule.rotation_vector(p), axis=-1)) <= cfg.cabin.range
+
+
 def test_optimal_angles_stay_in_range(cfg, rule):
     p = cap_points(cfg)
     ps = chain.inverse(p, cfg.geometry, rule.cabin_rotation(p))
@@ -101,7 +114,8 @@ def test_fit_reproduces_the_optimum(cfg, model, rule):
     fitted = model.evaluate(p, rule.rotation_vector(p))
     err = np.linalg.norm(fitted.rotation_vector - best.rotation_vector, axis=-1)
     assert np.max(err) < 0.3 * DEG
-    assert rule.fit_error < 0.3 * DEG
+    # Over all build layers, including 8 m below the surface where the tilt cap binds widely.
+    assert rule.fit_error < 1.0 * DEG
     # The fit costs at most a few kN of the smallest tension. The optimum is a maximum of the
     # criterion, so where the fit keeps within the same tilt cap it never scores higher (but by
     # the optimiser's tolerance).
@@ -117,7 +131,8 @@ def test_rule_round_trips_and_is_deterministic(cfg, model, rule):
     p = cap_points(cfg, 7)
     assert np.array_equal(again.cabin_rotation(p), rule.cabin_rotation(p))
     coarse = [pose.build_optimal_rule(cfg.geometry, cfg.cabin_mass, cfg.cabin_com, model.rope,
-                                      cfg.tension_min, cfg.tension_max, grid=9, degree=4)
+                                      cfg.tension_min, cfg.tension_max, grid=9, degree=4,
+                                      radial_offsets=(-5.0, 0.0))
               for _ in range(2)]
     assert np.array_equal(coarse[0].g_coef, coarse[1].g_coef)
     assert np.array_equal(coarse[0].h_coef, coarse[1].h_coef)
@@ -126,7 +141,8 @@ def test_rule_round_trips_and_is_deterministic(cfg, model, rule):
 def test_build_refuses_a_working_range_it_cannot_keep(cfg, model):
     with pytest.raises(statics.InfeasibleError, match="working range"):
         pose.build_optimal_rule(cfg.geometry, cfg.cabin_mass, cfg.cabin_com, model.rope,
-                                150e3, cfg.tension_max, grid=9, degree=4)
+                                150e3, cfg.tension_max, grid=9, degree=4,
+                                radial_offsets=(0.0,))
 
 
 def test_smooth_through_the_zenith(cfg, rule):
