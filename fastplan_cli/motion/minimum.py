@@ -118,10 +118,39 @@ def _analyse(c: Problem, dp: float, axis: str):
                 blocked[-1] = (blocked[-1][0], hi)
             else:
                 blocked.append((lo, hi))
+    if blocked and blocked[-1][1] == np.inf:
+        blocked[-1] = (blocked[-1][0], _reachable_again(cv, c, dp, blocked[-1][0], axis))
     # Profiles at the ends of the reachable intervals, where recomputing U(T) or L(T) at exactly
     # that T would sit on the edge of a family's domain.
     edges = {float(Tc[i]): ext[i] for i in range(first, n) if ext[i] is not None}
     return Block(t_min, tuple(blocked)), edges, cv
+
+
+def _reachable_again(cv, c: Problem, dp: float, lo: float, axis: str) -> float:
+    """End of a blocked interval the candidate crossings missed (they can, when the start and
+    target states coincide and the zero-duration profile touches the level). Every displacement
+    is reachable for long enough durations (the speed bound lets the reach grow without limit
+    and an admissible state can always be brought to rest and back), so search upwards."""
+
+    def ok(T):
+        U, L, _, _ = _reach.bounds_at(cv, np.array([T]))
+        tol = _tol_p(c, dp, T)
+        return bool(L[0] - tol <= dp <= U[0] + tol)
+
+    hi = max(1.0, 2.0 * lo)
+    for _ in range(80):
+        if ok(hi):
+            break
+        lo, hi = hi, 2.0 * hi
+    else:
+        raise MotionError(f"{axis}: no duration reaches displacement {dp:.6g}", axis=axis,
+                          quantity="displacement", value=dp, limit=None)
+    for _ in range(200):
+        if hi - lo <= 1e-12 * (1.0 + hi):
+            break
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+    return hi
 
 
 def reachable_durations(start: State, target: State, limits: Limits, *, axis: str = "axis") -> Block:

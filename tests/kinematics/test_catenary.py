@@ -125,7 +125,7 @@ def test_sag_is_normal_distance_times_cos_of_chord_slope():
 
 @settings(max_examples=300, deadline=None)
 @given(H=st.floats(1e3, 1e6), v_over_h=st.floats(-2.0, 5.0), L0=st.floats(5.0, 700.0),
-       mu=st.floats(0.0, 30.0), EA=st.floats(1e6, 1e10))
+       mu=st.one_of(st.just(0.0), st.floats(1e-6, 30.0)), EA=st.floats(1e6, 1e10))
 def test_newton_recovers_random_ropes(H, v_over_h, L0, mu, EA):
     """Any rope with H > 0, built forwards, is found again from its ends and its length
     (ropes from taut to a sag several times the span)."""

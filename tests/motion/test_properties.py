@@ -89,7 +89,15 @@ def test_velocity_interface(case, stretch):
     plan = velocity_min_time(s, t.v, t.a, lim)
     check_profile(plan.profile, lim, s, State(plan.profile.end.p, t.v, t.a))
     T = plan.profile.duration * (1 + stretch) + stretch
-    fixed = velocity_fixed_duration(s, t.v, t.a, lim, T)
+    try:
+        fixed = velocity_fixed_duration(s, t.v, t.a, lim, T)
+    except MotionError as e:
+        # The velocity interface has blocked durations too (e.g. from a = A back to v = 0,
+        # a = A: within 1 s the jerk limit cannot bring the integral of a back to zero); the
+        # engine does not compute them, so it must refuse such a duration cleanly.
+        assert e.quantity == "duration" and e.axis == "axis"
+        assert s.a != 0.0 or t.a != 0.0
+        return
     check_profile(fixed.profile, lim, s, State(fixed.profile.end.p, t.v, t.a), duration=T)
 
 
