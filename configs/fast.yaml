@@ -44,6 +44,8 @@ cable_robot:
   cable_ea: 1.0e8 N                 # axial stiffness EA. ASSUMPTION (46 mm steel rope: order 1e8 N)
   tension_min: 80 kN                # working range floor. ASSUMPTION (CASPR's 120 kN cannot hold everywhere)
   tension_max: 1200 kN              # CASPR FAST model
+  gravity: 9.7866 m/s^2             # local: international gravity formula at 25.65 N, free-air at 1110 m
+  tension_check: error              # error: a tension outside the range fails the plan (exit 1); warn: record it in the metadata
 
 pose_distribution:
   rule: fraction                    # cabin tilt = fraction x feed tilt, torsion 0

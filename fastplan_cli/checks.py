@@ -28,12 +28,15 @@ class Violation:
     limit: float
     unit: str
     scale: float     # SI -> display unit
+    warn_only: bool = False   # the config asks for a warning rather than a failure
 
     def message(self) -> str:
         t = _dt.datetime.fromtimestamp(self.t_ns / 1e9, _dt.timezone.utc)
-        return (f"at {t.strftime('%Y-%m-%dT%H:%M:%S.%f')[:-3]}Z ({self.segment} of "
-                f"{self.observation!r}) the {self.mechanism} {self.quantity} is "
-                f"{self.value * self.scale:.6g} {self.unit}, beyond its limit of "
+        where = (f"at {t.strftime('%Y-%m-%dT%H:%M:%S.%f')[:-3]}Z ({self.segment} of "
+                 f"{self.observation!r}) the {self.mechanism} {self.quantity}")
+        if math.isnan(self.value):
+            return where
+        return (f"{where} is {self.value * self.scale:.6g} {self.unit}, beyond its limit of "
                 f"{self.limit * self.scale:.6g} {self.unit}")
 
 
@@ -44,13 +47,18 @@ def violations(sp, config: Config) -> list[Violation]:
     """Every kind of limit exceeded in the setpoints ``sp``, the earliest sample of each."""
     out: list[Violation] = []
 
-    def check(values: np.ndarray, limit, mechanism, quantity, unit, scale):
+    def check(values: np.ndarray, limit, mechanism, quantity, unit, scale, below=False,
+              warn_only=False):
         limit = np.broadcast_to(np.asarray(limit, dtype=float), values.shape)
-        bad = values > limit * (1 + SLACK) + 1e-15
+        if below:
+            bad = values < limit * (1 - SLACK)
+        else:
+            bad = values > limit * (1 + SLACK) + 1e-15
         if np.any(bad):
             i = int(np.argmax(bad))
             out.append(Violation(int(sp.t_ns[i]), sp.observation[i], sp.segment[i], mechanism,
-                                 quantity, float(values[i]), float(limit[i]), unit, scale))
+                                 quantity, float(values[i]), float(limit[i]), unit, scale,
+                                 warn_only))
 
     kinds = np.asarray(sp.limits)
     fl = config.feed_limits
@@ -84,4 +92,35 @@ def violations(sp, config: Config) -> list[Violation]:
                                    ("acceleration", "deg/s^2"), ("jerk", "deg/s^3"))):
         lim = (mb.range, mb.limits.speed, mb.limits.acceleration, mb.limits.jerk)[k]
         check(np.abs(sp.multibeam[k]), lim, "multibeam", q, unit, _DEG)
+    tensions = np.asarray(sp.tensions)
+    slack = ~np.all(np.isfinite(tensions), axis=1)
+    if np.any(slack):
+        i = int(np.argmax(slack))
+        k = int(np.argmax(~np.isfinite(tensions[i])))
+        out.append(Violation(int(sp.t_ns[i]), sp.observation[i], sp.segment[i],
+                             f"cable {k + 1}", "tension (no static equilibrium: a rope would go "
+                             "slack)", math.nan, config.tension_min, "kN", 1e-3))
+    finite = np.where(np.isfinite(tensions), tensions, np.nan)
+    warn = config.tension_check == "warn"
+    with np.errstate(invalid="ignore"):
+        lo = np.nanmin(np.where(slack[:, None], np.inf, finite), axis=1)
+        hi = np.nanmax(np.where(slack[:, None], -np.inf, finite), axis=1)
+    check(lo, config.tension_min, "cable robot", "smallest cable tension", "kN", 1e-3,
+          below=True, warn_only=warn)
+    check(hi, config.tension_max, "cable robot", "largest cable tension", "kN", 1e-3,
+          warn_only=warn)
     return sorted(out, key=lambda v: v.t_ns)
+
+
+def enforce(sp, config: Config, warnings: list[str]) -> None:
+    """Raise InfeasibleError for the earliest limit exceeded in ``sp``; limits the config marks
+    as warn-only are appended to ``warnings`` instead (once per kind)."""
+    from .errors import InfeasibleError
+    for v in violations(sp, config):
+        if v.warn_only:
+            key = f"{v.mechanism} {v.quantity}"
+            if not any(w.startswith(key + ":") for w in warnings):
+                warnings.append(f"{key}: {v.message()}")
+            continue
+        raise InfeasibleError(v.message(), observation=v.observation, mechanism=v.mechanism,
+                              quantity=v.quantity, value=v.value, limit=v.limit)

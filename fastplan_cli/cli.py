@@ -85,14 +85,11 @@ def main(ctx, debug):
     ctx.obj = {"debug": debug}
 
 
-def _check_limits(sp, config):
-    """Raise InfeasibleError for the earliest limit exceeded in the setpoints ``sp``."""
-    from .checks import violations
-    bad = violations(sp, config)
-    if bad:
-        v = bad[0]
-        raise InfeasibleError(v.message(), observation=v.observation, mechanism=v.mechanism,
-                              quantity=v.quantity, value=v.value, limit=v.limit)
+def _check_limits(sp, config, warnings=None):
+    """Raise InfeasibleError for the earliest limit exceeded in the setpoints ``sp``; collect
+    warn-only ones (config ``tension_check: warn``) in ``warnings``."""
+    from .checks import enforce
+    enforce(sp, config, warnings if warnings is not None else [])
 
 
 def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float | None,
@@ -107,8 +104,14 @@ def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float |
     plan, res = planner.build_plan(request, options)
     attachments = [Attachment("request.yaml", "application/yaml", request.raw),
                    Attachment("config.json", "application/json", res.config.json_bytes())]
-    write_plan(out, plan, planner.chunks(plan, res.config), plan.metadata, attachments,
-               lambda sp: _check_limits(sp, res.config))
+    warnings: list[str] = []
+
+    def check(sp):
+        _check_limits(sp, res.config, warnings)
+        if warnings:
+            plan.metadata["warnings"] = "\n".join(warnings)
+
+    write_plan(out, plan, planner.chunks(plan, res.config), plan.metadata, attachments, check)
     first, n = plan.grid()
     return {"samples": n, "start_ns": plan.start_ns, "end_ns": plan.end_ns}
 

@@ -70,6 +70,8 @@ class Config:
     cable_ea: float             # N
     tension_min: float          # N
     tension_max: float          # N
+    gravity: float              # m/s^2
+    tension_check: str          # error | warn
     pose_rule: str
     cabin: MechanismLimits      # range = max tilt
     ab_rotator: MechanismLimits
@@ -100,6 +102,7 @@ class Config:
             "cabin_mass": self.cabin_mass, "cabin_com": self.cabin_com.tolist(),
             "cable_linear_density": self.cable_linear_density, "cable_ea": self.cable_ea,
             "tension_min": self.tension_min, "tension_max": self.tension_max,
+            "gravity": self.gravity, "tension_check": self.tension_check,
             "pose_distribution": {"rule": self.pose_rule, "fraction": g.cabin_fraction},
             "limits": {
                 "feed": {k: v.as_dict() for k, v in self.feed_limits.items()},
@@ -170,10 +173,12 @@ CONFIG_SPEC = S.Map({
         "cable_linear_density": S.Quantity("linear_density", positive=True),
         "cable_ea": S.Quantity("force", positive=True),
         "tension_min": S.Quantity("force", nonnegative=True),
-        "tension_max": S.Quantity("force", positive=True)},
+        "tension_max": S.Quantity("force", positive=True),
+        "gravity": S.Quantity("acceleration", positive=True),
+        "tension_check": S.Enum(("error", "warn"))},
         required=("towers_m", "anchors_m", "ab_offset_m", "feed_offset_m", "cabin_mass",
                   "cabin_com_m", "cable_linear_density", "cable_ea", "tension_min",
-                  "tension_max")),
+                  "tension_max", "gravity", "tension_check")),
     "pose_distribution": S.Map({"rule": S.Enum(("fraction",)),
                                 "fraction": S.Number(minimum=0.0, maximum=1.0)},
                                required=("rule", "fraction")),
@@ -230,6 +235,7 @@ def config_from_bytes(data: bytes, file: str, source: str) -> Config:
         cabin_mass=cr["cabin_mass"].si, cabin_com=np.array(cr["cabin_com_m"], float),
         cable_linear_density=cr["cable_linear_density"].si, cable_ea=cr["cable_ea"].si,
         tension_min=cr["tension_min"].si, tension_max=cr["tension_max"].si,
+        gravity=cr["gravity"].si, tension_check=cr["tension_check"],
         pose_rule=v["pose_distribution"]["rule"],
         cabin=_mech_limits(v["cabin"], "max_tilt"),
         ab_rotator=_mech_limits(v["ab_rotator"], "range"),

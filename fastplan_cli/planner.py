@@ -19,7 +19,7 @@ from . import astrometry as astro
 from . import iers
 from .config import Config, load_config
 from .errors import InfeasibleError, Problem, RequestError
-from .kinematics import chain
+from .kinematics import chain, statics
 from .kinematics.mechanisms import mechanism_states
 from .kinematics.rotations import tilt_torsion_angles
 from .paths import ChebyshevPath
@@ -394,6 +394,10 @@ class Setpoints:
     cabin_tilt: np.ndarray
     cabin_omega: np.ndarray     # (N, 3, 3) magnitudes of angular velocity, accel, jerk
     cable: np.ndarray           # (4, N, 6) chord lengths and three derivatives
+    tensions: np.ndarray        # (N, 6) cabin-end catenary tensions, N (NaN: no equilibrium)
+    tower_tensions: np.ndarray  # (N, 6) N
+    unstrained: np.ndarray      # (N, 6) unstrained lengths a winch pays out, m
+    sags: np.ndarray            # (N, 6) largest vertical chord-to-rope distance, m
     ab: np.ndarray              # (4, N, 2) theta_a, theta_b and three derivatives
     multibeam: np.ndarray       # (4, N) angle and three derivatives
 
@@ -420,6 +424,7 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray) -> Setpoints:
             kinds[i], names[i], limits[i] = seg.kind, seg.observation, seg.limits
     ms = mechanism_states(p, v, a, j, config.geometry)
     pose, cable, ab, omega = ms.pose, ms.cable, ms.ab, ms.cabin_omega
+    st = cable_statics(pose, config)
     phi, theta, torsion = tilt_torsion_angles(pose.cabin_rotation @ pose.ab_rotation)
     s = pose.axis
     return Setpoints(
@@ -428,7 +433,19 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray) -> Setpoints:
         zenith_angle=np.arctan2(np.hypot(s[:, 0], s[:, 1]), s[:, 2]), ra=ra, dec=dec,
         control_point=pose.control_point, cabin_center=pose.cabin_center,
         cabin_tilt_azimuth=pose.cabin_tilt_azimuth, cabin_tilt=pose.cabin_tilt,
-        cabin_omega=omega, cable=cable, ab=ab, multibeam=mb)
+        cabin_omega=omega, cable=cable, tensions=st.cabin_tension,
+        tower_tensions=st.tower_tension, unstrained=st.unstrained_length, sags=st.sag, ab=ab,
+        multibeam=mb)
+
+
+def cable_statics(pose, config: Config):
+    """Catenary statics of the six ropes for the cabin poses (kinematics/statics.py); samples
+    without an equilibrium come back as NaN and fail the tension check."""
+    com = statics.center_of_mass(pose.cabin_center, pose.cabin_rotation, config.cabin_com)
+    return statics.catenary_statics(pose.anchor_points, config.geometry.towers, com,
+                                    config.cabin_mass,
+                                    statics.Rope(config.cable_linear_density, config.cable_ea),
+                                    g=config.gravity, strict=False)
 
 
 def chunks(plan: Plan, config: Config, size: int = CHUNK_SAMPLES):

@@ -55,7 +55,7 @@ def test_topics_schemas_and_grid(plan):
     assert plan.publish_equal_log
     segs = [m for _, m in plan.topics["/segments"]]
     assert [s["kind"] for s in segs] == ["switch_line", "switch_focal", "hold", "start",
-                                         "observe", "termination"]
+                                         "observe", "termination", "hold"]
     assert all(a["end_ns"] == b["start_ns"] for a, b in zip(segs, segs[1:]))
     assert [t for t, _ in plan.topics["/segments"]] == [s["start_ns"] for s in segs]
     obs = segs[4]
@@ -65,7 +65,7 @@ def test_topics_schemas_and_grid(plan):
         t = plan.times(topic)
         # The plan starts on a grid instant; its last sample is the last one inside it.
         assert t[0] == segs[0]["start_ns"] and t[0] % 100_000_000 == 0
-        assert t[-1] == segs[-1]["end_ns"] // 100_000_000 * 100_000_000
+        assert t[-1] == segs[-1]["end_ns"] and t[-1] % 100_000_000 == 0
         assert np.all(np.diff(t) == 100_000_000)
     # A sample on a segment boundary belongs to the later segment.
     t = plan.times("/feed")
