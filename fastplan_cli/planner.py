@@ -24,7 +24,7 @@ from .kinematics.mechanisms import mechanism_states
 from .kinematics.rotations import tilt_torsion_angles
 from .paths import ChebyshevPath
 from .request import Observation, Request
-from .stages import (OBS_MARGIN_S, hold, observe_track, path_feed, shift, start_termination,
+from .stages import (OBS_MARGIN_S, check_observation, hold, observe_track, path_feed, shift, start_termination,
                      switch)
 from .timeline import NS, Plan, Segment
 
@@ -215,6 +215,7 @@ def _track_stages(obs: Observation, start_ns: int, res: Resolved, eop, pos, angl
     path = ChebyshevPath.fit(track.direction, lo, hi)
     P = path_feed(path, r)
     observe = observe_track(obs.name, obs.target, start_ns, end_ns, path, r, m_obs)
+    check_observation(observe.feed, start_ns, end_ns, cfg, obs.name, rule)
     start = start_termination("start", P, start_ns, (start_ns - lo) / NS, cfg, obs.name,
                               m_obs, rule)
     term = start_termination("termination", P, end_ns, (end_ns - lo) / NS, cfg, obs.name,

@@ -168,11 +168,16 @@ def _grid(T: float) -> np.ndarray:
 
 
 def _stretch(T0: float, first_limiter: str, evaluate: Callable[[float, np.ndarray], FeedState],
-             config: Config, rule, observation: str, what: str):
+             config: Config, rule, observation: str, what: str, max_s: float = math.inf):
     """Smallest duration >= T0 (within 0.5 %) at which every derived mechanism is within its
-    limits; returns (T, limiting mechanism)."""
+    limits; returns (T, limiting mechanism). Refuses durations beyond ``max_s``."""
     T, who = T0, first_limiter
     for _ in range(40):
+        if T > max_s:
+            raise InfeasibleError(
+                f"observation {observation!r}: the {what} would need more than {max_s:.0f} s to "
+                f"keep the {who} within its limits; relax the {who} limits in the config",
+                observation=observation, mechanism=who)
         fs = evaluate(T, _grid(T))
         peak, ranges = mechanism_peak(fs, config, rule)
         if ranges:
@@ -347,6 +352,39 @@ def observe_track(name: str, target, start_ns: int, end_ns: int, path: Chebyshev
                    sky=sky, limits="observe")
 
 
+def check_observation(feed: Callable[[np.ndarray], FeedState], start_ns: int, end_ns: int,
+                      config: Config, observation: str, rule=None) -> None:
+    """An observing segment cannot be stretched: its derived mechanisms must fit as they are.
+    Checked every 10 s (the motion of tracks and scans is slow and smooth)."""
+    n = max(2, int((end_ns - start_ns) / (10 * NS)) + 1)
+    t = np.linspace(start_ns, end_ns, n).round().astype(np.int64)
+    fs = feed(t)
+    ms = mechanism_states(fs.p, fs.v, fs.a, fs.j, config.geometry, rule)
+    cab, ab = config.cabin, config.ab_rotator
+    checks = [("cabin", "angular rate", ms.cabin_omega[:, 0], cab.limits.speed, "deg/s"),
+              ("cabin", "angular acceleration", ms.cabin_omega[:, 1], cab.limits.acceleration,
+               "deg/s^2"),
+              ("cabin", "angular jerk", ms.cabin_omega[:, 2], cab.limits.jerk, "deg/s^3")]
+    for k, name in ((0, "A-B rotator axis A"), (1, "A-B rotator axis B")):
+        checks += [(name, "angle", ms.ab[0, :, k], ab.range, "deg"),
+                   (name, "rate", ms.ab[1, :, k], ab.limits.speed, "deg/s"),
+                   (name, "acceleration", ms.ab[2, :, k], ab.limits.acceleration, "deg/s^2"),
+                   (name, "jerk", ms.ab[3, :, k], ab.limits.jerk, "deg/s^3")]
+    checks.append(("cabin", "tilt", ms.pose.cabin_tilt, cab.range, "deg"))
+    for mech, qty, values, limit, unit in checks:
+        peak = float(np.max(np.abs(values)))
+        is_range = qty in ("angle", "tilt")
+        if peak > (limit if is_range else limit * MARGIN):
+            bound = (f"beyond its range of {math.degrees(limit):.4g} {unit}" if is_range else
+                     f"beyond the limit of {math.degrees(limit):.4g} {unit} (with a "
+                     f"{100 * (1 - MARGIN):.1f} % margin)")
+            raise InfeasibleError(
+                f"observation {observation!r} itself needs a {mech} {qty} of "
+                f"{math.degrees(peak):.4g} {unit}, {bound}; observe another way or relax "
+                f"that limit in the config",
+                observation=observation, mechanism=mech, quantity=qty, value=peak, limit=limit)
+
+
 def _warp(P: Callable, tau: motion.Samples) -> FeedState:
     """Feed state along a path P(tau) traversed with a time warp tau(t) (chain rule)."""
     D = P(tau.p)
@@ -400,7 +438,7 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
         return _warp(P, tau_samples(warp(T), u))
 
     T, who = _stretch(first.profile.duration, "feed", evaluate, config, rule, observation,
-                      f"{kind} segment")
+                      f"{kind} segment", max_s=0.5 * OBS_MARGIN_S)
     prof = warp(T)
     dur_ns = ceil_ns(T)
     t0 = edge_ns - dur_ns if kind == "start" else edge_ns

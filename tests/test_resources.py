@@ -147,9 +147,6 @@ def test_limits_the_config_cannot_meet_feed_speed(tmp_path):
     assert "'crab'" in r.stderr and "feed" in r.stderr and "1 mm/s" in r.stderr
 
 
-@pytest.mark.xfail(reason="planner bug: with an A-B rotator rate limit below tracking needs "
-                          "the start stage evaluates its path outside the fitted span "
-                          "(ValueError, exit 3) instead of exit 1", strict=False)
 def test_limits_the_config_cannot_meet_ab_rate(tmp_path):
     cfg = config_copy(tmp_path, "rate: 0.2 deg/s", "rate: 0.0001 deg/s")
     out = tmp_path / "p.mcap"
