@@ -48,8 +48,12 @@ cable_robot:
   tension_check: error              # error: a tension outside the range fails the plan (exit 1); warn: record it in the metadata
 
 pose_distribution:
-  rule: fraction                    # cabin tilt = fraction x feed tilt, torsion 0
+  # fraction: cabin tilt = fraction x feed tilt, torsion 0 (the simple default).
+  # optimal: the cabin tilt that maximises a soft minimum of the catenary tension margins,
+  #   fitted smoothly over the focal cap (after Yao et al. 2014, 2018; see docs/design.md).
+  rule: fraction
   fraction: 0.35                    # reproduces FAST's cabin 0-14 deg and A-B 0-26 deg over 40 deg (Yao et al. 2014)
+  soft_min_width: 20 kN             # smoothness of the optimal rule's soft minimum. ASSUMPTION
 
 cabin:                              # tilt of the cable robot's moving plane. ASSUMPTION (limits)
   max_tilt: 15 deg                  # FAST reports 0-14 deg (Yao et al. 2014)

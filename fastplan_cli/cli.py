@@ -93,7 +93,7 @@ def _check_limits(sp, config, warnings=None):
 
 
 def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float | None,
-             iers_file: Path | None) -> dict:
+             iers_file: Path | None, scene: bool = False) -> dict:
     """Parse, plan, check and write; returns a summary. Raises FastplanError subclasses."""
     from . import planner
     from .mcap_io import Attachment, write_plan
@@ -102,8 +102,10 @@ def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float |
     request = read_request(request_path)
     options = planner.Options(config=config, rate_hz=rate_hz, iers=iers_file)
     plan, res = planner.build_plan(request, options)
+    rule = res.rule
+    extra = {"pose_rule": rule.to_dict()} if hasattr(rule, "to_dict") else None
     attachments = [Attachment("request.yaml", "application/yaml", request.raw),
-                   Attachment("config.json", "application/json", res.config.json_bytes())]
+                   Attachment("config.json", "application/json", res.config.json_bytes(extra))]
     warnings: list[str] = []
 
     def check(sp):
@@ -111,7 +113,8 @@ def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float |
         if warnings:
             plan.metadata["warnings"] = "\n".join(warnings)
 
-    write_plan(out, plan, planner.chunks(plan, res.config), plan.metadata, attachments, check)
+    write_plan(out, plan, planner.chunks(plan, res.config, rule=rule), plan.metadata,
+               attachments, check, geometry=res.config.geometry, scene=scene)
     first, n = plan.grid()
     return {"samples": n, "start_ns": plan.start_ns, "end_ns": plan.end_ns}
 
@@ -155,9 +158,11 @@ def run_validate(request_path: Path, config: str | None, rate_hz: float | None,
 @click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False,
               path_type=Path), help="Output MCAP file (written atomically).")
 @_planning_options
+@click.option("--scene", is_flag=True, help="Also write /scene (foxglove.SceneUpdate: the "
+              "sagging cables and the cabin) at 0.1 Hz, for Foxglove's 3D panel.")
 @_verbosity
 @click.pass_context
-def plan_cmd(ctx, request, out, config, rate_hz, iers_file, quiet, verbose):
+def plan_cmd(ctx, request, out, config, rate_hz, iers_file, scene, quiet, verbose):
     """Plan REQUEST into an MCAP file of timed setpoints.
 
     \b
@@ -166,7 +171,7 @@ def plan_cmd(ctx, request, out, config, rate_hz, iers_file, quiet, verbose):
     """
     import time
     t0 = time.perf_counter()
-    summary = _guard(ctx, run_plan, request, out, config, rate_hz, iers_file)
+    summary = _guard(ctx, run_plan, request, out, config, rate_hz, iers_file, scene)
     if not quiet:
         click.echo(f"wrote {out} ({summary['samples']} samples per topic)", err=True)
         if verbose:

@@ -73,6 +73,7 @@ class Config:
     gravity: float              # m/s^2
     tension_check: str          # error | warn
     pose_rule: str
+    soft_min_width: float       # N, smoothness of the 'optimal' rule's soft minimum
     cabin: MechanismLimits      # range = max tilt
     ab_rotator: MechanismLimits
     multibeam: MechanismLimits
@@ -103,7 +104,8 @@ class Config:
             "cable_linear_density": self.cable_linear_density, "cable_ea": self.cable_ea,
             "tension_min": self.tension_min, "tension_max": self.tension_max,
             "gravity": self.gravity, "tension_check": self.tension_check,
-            "pose_distribution": {"rule": self.pose_rule, "fraction": g.cabin_fraction},
+            "pose_distribution": {"rule": self.pose_rule, "fraction": g.cabin_fraction,
+                                  "soft_min_width": self.soft_min_width},
             "limits": {
                 "feed": {k: v.as_dict() for k, v in self.feed_limits.items()},
                 "cabin": {"max_tilt": self.cabin.range, **self.cabin.limits.as_dict()},
@@ -124,8 +126,9 @@ class Config:
                       "towers[i]",
         }
 
-    def json_bytes(self) -> bytes:
-        return json.dumps(self.to_json(), sort_keys=True, separators=(",", ":")).encode()
+    def json_bytes(self, extra: dict | None = None) -> bytes:
+        return json.dumps({**self.to_json(), **(extra or {})}, sort_keys=True,
+                          separators=(",", ":")).encode()
 
     def sha256(self) -> str:
         return hashlib.sha256(self.json_bytes()).hexdigest()
@@ -179,8 +182,9 @@ CONFIG_SPEC = S.Map({
         required=("towers_m", "anchors_m", "ab_offset_m", "feed_offset_m", "cabin_mass",
                   "cabin_com_m", "cable_linear_density", "cable_ea", "tension_min",
                   "tension_max", "gravity", "tension_check")),
-    "pose_distribution": S.Map({"rule": S.Enum(("fraction",)),
-                                "fraction": S.Number(minimum=0.0, maximum=1.0)},
+    "pose_distribution": S.Map({"rule": S.Enum(("fraction", "optimal")),
+                                "fraction": S.Number(minimum=0.0, maximum=1.0),
+                                "soft_min_width": S.Quantity("force", positive=True)},
                                required=("rule", "fraction")),
     "cabin": _mech("max_tilt"),
     "ab_rotator": S.Map(_ab.fields, required=("alpha",) + _ab.required),
@@ -197,6 +201,21 @@ CONFIG_SPEC = S.Map({
 }, required=("version", "name", "site", "reflector", "cable_robot", "pose_distribution",
              "cabin", "ab_rotator", "multibeam", "feed_limits", "defaults", "park_m",
              "resources"))
+
+
+def pose_rule(config: Config):
+    """The pose distribution of a config: ``fraction`` (cabin tilt = k x feed tilt) or
+    ``optimal`` (the tension-optimal cabin tilt fitted over the focal cap; a few seconds to
+    build, deterministic)."""
+    from .kinematics import pose, statics
+    if config.pose_rule == "fraction":
+        return pose.FractionRule(config.geometry.cabin_fraction)
+    return pose.build_optimal_rule(
+        config.geometry, config.cabin_mass, config.cabin_com,
+        statics.Rope(config.cable_linear_density, config.cable_ea), config.tension_min,
+        config.tension_max, radius=config.focal_surface_radius,
+        max_za=config.max_zenith_angle, width=config.soft_min_width, max_tilt=config.cabin.range,
+        g=config.gravity)
 
 
 def _limits(d) -> AxisLimits:
@@ -237,6 +256,8 @@ def config_from_bytes(data: bytes, file: str, source: str) -> Config:
         tension_min=cr["tension_min"].si, tension_max=cr["tension_max"].si,
         gravity=cr["gravity"].si, tension_check=cr["tension_check"],
         pose_rule=v["pose_distribution"]["rule"],
+        soft_min_width=(v["pose_distribution"]["soft_min_width"].si
+                        if "soft_min_width" in v["pose_distribution"] else 20e3),
         cabin=_mech_limits(v["cabin"], "max_tilt"),
         ab_rotator=_mech_limits(v["ab_rotator"], "range"),
         multibeam=_mech_limits(v["multibeam"], "range"),

@@ -236,8 +236,8 @@ class PlanWriter:
             self.channels[topic] = self._w.register_channel(topic=topic, message_encoding="json",
                                                             schema_id=sid)
 
-    def register(self, topic: str, schema: dict):
-        sid = self._w.register_schema(name=schema["title"], encoding="jsonschema",
+    def register(self, topic: str, schema: dict, name: str | None = None):
+        sid = self._w.register_schema(name=name or schema["title"], encoding="jsonschema",
                                       data=json.dumps(schema, sort_keys=True).encode())
         self.channels[topic] = self._w.register_channel(topic=topic, message_encoding="json",
                                                         schema_id=sid)
@@ -381,15 +381,59 @@ def encode_segment(seg) -> bytes:
                        "duration_s": seg.duration_s}, separators=(",", ":")).encode()
 
 
+TF_PERIOD_NS = 1_000_000_000        # /tf at 1 Hz (or every sample at slower rates)
+SCENE_PERIOD_NS = 10_000_000_000    # /scene (optional) at 0.1 Hz
+
+
+def _every(t_ns: np.ndarray, period_ns: int) -> np.ndarray:
+    """Indices of the samples on whole multiples of ``period_ns`` (every sample if the
+    setpoint period is longer)."""
+    if t_ns.size > 1 and int(t_ns[1] - t_ns[0]) >= period_ns:
+        return np.arange(t_ns.size)
+    return np.nonzero(t_ns % period_ns == 0)[0]
+
+
+def _slice_catenary(cat, idx):
+    from dataclasses import fields, replace
+    return replace(cat, **{f.name: getattr(cat, f.name)[idx] for f in fields(cat)
+                           if np.ndim(getattr(cat, f.name)) >= 1})
+
+
+def frame_messages(sp, geometry, scene: bool) -> list[tuple[int, str, bytes]]:
+    """``/tf`` (and ``/scene``) messages for a chunk of setpoints, at their lower rates."""
+    from . import foxglove
+    out = []
+    i = _every(sp.t_ns, TF_PERIOD_NS)
+    if i.size:
+        msgs = foxglove.encode_tf(sp.t_ns[i], sp.cabin_center[i], sp.cabin_rotation[i],
+                                  geometry.ab_offset, sp.ab_rotation[i], geometry.feed_offset,
+                                  sp.multibeam[0][i])
+        out += foxglove.tf_messages(sp.t_ns[i], msgs)
+    if scene:
+        i = _every(sp.t_ns, SCENE_PERIOD_NS)
+        if i.size:
+            msgs = foxglove.encode_scene(sp.t_ns[i], sp.cabin_center[i], sp.cabin_rotation[i],
+                                         sp.anchor_points[i], geometry.towers,
+                                         _slice_catenary(sp.catenary, i))
+            out += list(zip(sp.t_ns[i].tolist(), [foxglove.SCENE_TOPIC] * i.size, msgs))
+    return out
+
+
 def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
-               attachments: list[Attachment], check=None):
+               attachments: list[Attachment], check=None, geometry=None, scene: bool = False):
     """Write a plan atomically. ``chunks`` yields setpoint chunks in time order; ``check`` is
-    called on each before it is written and may raise to abandon the file."""
+    called on each before it is written and may raise to abandon the file. With ``geometry``
+    the Foxglove frames go to ``/tf`` (and with ``scene`` the cables and cabin to ``/scene``)."""
+    from . import foxglove
     segs = sorted(((s.start_ns, "/segments", encode_segment(s)) for s in plan.segments),
                   key=lambda e: e[0])
     first, _ = plan.grid()
     with atomic(path) as stream:
         w = PlanWriter(stream)
+        if geometry is not None:
+            w.register(foxglove.TF_TOPIC, foxglove.FRAME_TRANSFORM_SCHEMA)
+            if scene:
+                w.register(foxglove.SCENE_TOPIC, foxglove.SCENE_UPDATE_SCHEMA)
         k = 0
         for sp in chunks:
             if check is not None:
@@ -399,6 +443,8 @@ def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
             while k < len(segs) and segs[k][0] <= last:
                 due.append(segs[k])
                 k += 1
+            if geometry is not None:
+                due += frame_messages(sp, geometry, scene)
             w.write_rows(sp.t_ns, encode_setpoints(sp), due)
         w.write_rows(np.zeros(0, dtype=np.int64), [], segs[k:])
         w.finish(metadata, attachments, first)

@@ -50,6 +50,7 @@ class Resolved:
     eop_table: iers.IersTable | None
     eop_source: str
     site: astro.Site
+    rule: object            # pose distribution: has cabin_rotation(p)
 
 
 def _utc(t_ns: int) -> str:
@@ -109,7 +110,9 @@ def resolve(request: Request, options: Options) -> Resolved:
             "none: UT1-UTC and polar motion taken as 0 (WARNING: give dut1 and polar_motion " \
             "or an IERS table with --iers; |UT1-UTC| reaches 0.9 s, 13 arcsec of hour angle)"
     site = astro.Site(config.longitude, config.latitude, config.height)
-    return Resolved(config, period_ns, 1e9 / period_ns, atmosphere, table, source, site)
+    from .config import pose_rule
+    return Resolved(config, period_ns, 1e9 / period_ns, atmosphere, table, source, site,
+                    pose_rule(config))
 
 
 def earth_orientation(request: Request, res: Resolved, t_ns: int) -> astro.EarthOrientation:
@@ -253,7 +256,7 @@ def build_plan(request: Request, options: Options = Options(),
     res = resolve(request, options)
     cfg = res.config
     r = cfg.focal_surface_radius
-    rule = None
+    rule = res.rule
     pos, angle, not_before = _initial_position(request, cfg, end_state)
     segments: list[Segment] = []
     t_free: int | None = None
@@ -394,6 +397,10 @@ class Setpoints:
     cabin_tilt_azimuth: np.ndarray
     cabin_tilt: np.ndarray
     cabin_omega: np.ndarray     # (N, 3, 3) magnitudes of angular velocity, accel, jerk
+    cabin_rotation: np.ndarray  # (N, 3, 3) R_C
+    ab_rotation: np.ndarray     # (N, 3, 3) R_AB
+    anchor_points: np.ndarray   # (N, 6, 3) cabin anchors, site frame
+    catenary: object            # the ropes (kinematics.catenary.Catenary), arrays (N, 6)
     cable: np.ndarray           # (4, N, 6) chord lengths and three derivatives
     tensions: np.ndarray        # (N, 6) cabin-end catenary tensions, N (NaN: no equilibrium)
     tower_tensions: np.ndarray  # (N, 6) N
@@ -403,7 +410,7 @@ class Setpoints:
     multibeam: np.ndarray       # (4, N) angle and three derivatives
 
 
-def setpoints(plan: Plan, config: Config, t_ns: np.ndarray) -> Setpoints:
+def setpoints(plan: Plan, config: Config, t_ns: np.ndarray, rule=None) -> Setpoints:
     """Evaluate every segment on its samples and run the kinematics chain."""
     t_ns = np.asarray(t_ns, dtype=np.int64)
     n = t_ns.size
@@ -423,7 +430,7 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray) -> Setpoints:
             ra[sel], dec[sel] = seg.sky(t_ns[sel])
         for i in sel.tolist():
             kinds[i], names[i], limits[i] = seg.kind, seg.observation, seg.limits
-    ms = mechanism_states(p, v, a, j, config.geometry)
+    ms = mechanism_states(p, v, a, j, config.geometry, rule)
     pose, cable, ab, omega = ms.pose, ms.cable, ms.ab, ms.cabin_omega
     st = cable_statics(pose, config)
     phi, theta, torsion = tilt_torsion_angles(pose.cabin_rotation @ pose.ab_rotation)
@@ -434,7 +441,9 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray) -> Setpoints:
         zenith_angle=np.arctan2(np.hypot(s[:, 0], s[:, 1]), s[:, 2]), ra=ra, dec=dec,
         control_point=pose.control_point, cabin_center=pose.cabin_center,
         cabin_tilt_azimuth=pose.cabin_tilt_azimuth, cabin_tilt=pose.cabin_tilt,
-        cabin_omega=omega, cable=cable, tensions=st.cabin_tension,
+        cabin_omega=omega, cabin_rotation=pose.cabin_rotation, ab_rotation=pose.ab_rotation,
+        anchor_points=pose.anchor_points, catenary=st.catenary, cable=cable,
+        tensions=st.cabin_tension,
         tower_tensions=st.tower_tension, unstrained=st.unstrained_length, sags=st.sag, ab=ab,
         multibeam=mb)
 
@@ -449,9 +458,9 @@ def cable_statics(pose, config: Config):
                                     g=config.gravity, strict=False)
 
 
-def chunks(plan: Plan, config: Config, size: int = CHUNK_SAMPLES):
+def chunks(plan: Plan, config: Config, size: int = CHUNK_SAMPLES, rule=None):
     """Setpoints over the whole sample grid, ``size`` samples at a time."""
     first, n = plan.grid()
     for k0 in range(0, n, size):
         k = np.arange(k0, min(n, k0 + size), dtype=np.int64)
-        yield setpoints(plan, config, first + k * plan.period_ns)
+        yield setpoints(plan, config, first + k * plan.period_ns, rule)

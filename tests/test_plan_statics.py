@@ -1,0 +1,110 @@
+"""Statics and frames on the written plan: the ropes re-solved from what the winches pay out
+balance the cabin, tensions stay in the working range, /tf composes to the feed, and the
+tension-optimal pose distribution keeps the slackest rope tighter than the fraction rule."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fastplan_cli.cli import run_plan
+from fastplan_cli.kinematics import catenary, statics
+from fastplan_cli.kinematics.rotations import tilt_torsion_matrix
+from planio import read_plan
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def request(tmp_path, config_line=""):
+    path = tmp_path / "r.yaml"
+    path.write_text(f"version: 1\nrate: 1 Hz\n{config_line}observations:\n  - name: src\n"
+                    "    mode: track\n    target: {ra: \"05h42m36.1s\", dec: \"+49d51m07s\"}\n"
+                    "    start: 2026-12-13T15:00:00Z\n    duration: 2 min\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def plan(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("statics")
+    out = tmp / "p.mcap"
+    run_plan(request(tmp), out, None, None, None, scene=True)
+    return read_plan(out)
+
+
+def test_ropes_from_the_payout_balance_the_cabin(plan):
+    cfg = json.loads(plan.attachments["config.json"].data)
+    towers, anchors = np.array(cfg["towers"]), np.array(cfg["anchors"])
+    center = plan.vec("/cable_robot", "cabin_center")
+    Rc = tilt_torsion_matrix(plan.num("/cable_robot", "cabin_tilt_azimuth"),
+                             plan.num("/cable_robot", "cabin_tilt"))
+    pts = center[:, None, :] + np.einsum("nij,kj->nki", Rc, anchors)
+    L0 = plan.arr("/cable_robot", "cable_unstrained_lengths")
+    d = towers[None] - pts
+    l, h = np.hypot(d[..., 0], d[..., 1]), d[..., 2]
+    w = cfg["cable_linear_density"] * cfg["gravity"]
+    rope = catenary.solve_forces(l, h, L0, w, cfg["cable_ea"])
+    e = d[..., :2] / l[..., None]
+    forces = np.concatenate([rope.horizontal_force[..., None] * e,
+                             rope.vertical_force[..., None]], axis=-1)
+    com = statics.center_of_mass(center, Rc, np.array(cfg["cabin_com"]))
+    wrench = statics.cabin_wrench(pts, com, forces, cfg["cabin_mass"], cfg["gravity"])
+    err = statics.relative_wrench_error(wrench, pts, com, cfg["cabin_mass"], cfg["gravity"])
+    assert np.max(err) < 1e-6
+    T = plan.arr("/cable_robot", "cable_tensions")
+    np.testing.assert_allclose(rope.cabin_tension, T, rtol=1e-6)
+    assert cfg["tension_min"] <= T.min() and T.max() <= cfg["tension_max"]
+    # Sag is not a rounding error at these spans: metres, and the rope is longer than the chord.
+    assert plan.arr("/cable_robot", "cable_sags").max() > 1.0
+    chords = plan.arr("/cable_robot", "cable_lengths")
+    assert np.all(rope.arc_length > chords)
+    assert np.all(plan.arr("/cable_robot", "tower_tensions") > T)
+
+
+def test_tf_composes_to_the_feed(plan):
+    tf = plan.topics["/tf"]
+    assert plan.schemas["/tf"][0] == "foxglove.FrameTransform"
+    by_time: dict = {}
+    for t, m in tf:
+        assert set(m) == {"timestamp", "parent_frame_id", "child_frame_id", "translation",
+                          "rotation"}
+        assert m["timestamp"]["sec"] * 10**9 + m["timestamp"]["nsec"] == t
+        by_time.setdefault(t, {})[(m["parent_frame_id"], m["child_frame_id"])] = m
+    feed = dict(zip(plan.times("/feed").tolist(), plan.vec("/feed", "position")))
+    assert len(by_time) == len(feed)   # 1 Hz plan: /tf on every sample
+
+    def mat(q):
+        x, y, z, w = q["x"], q["y"], q["z"], q["w"]
+        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+    worst = 0.0
+    for t, frames in by_time.items():
+        R, p = np.eye(3), np.zeros(3)
+        for link in (("site", "cabin"), ("cabin", "ab_rotator"), ("ab_rotator", "feed")):
+            m = frames[link]
+            p = p + R @ np.array([m["translation"][k] for k in "xyz"])
+            R = R @ mat(m["rotation"])
+        worst = max(worst, float(np.linalg.norm(p - feed[t])))
+    assert worst < 1e-9
+    assert "/scene" in plan.topics and plan.schemas["/scene"][0] == "foxglove.SceneUpdate"
+
+
+def test_optimal_rule_keeps_the_slackest_rope_tighter(tmp_path):
+    text = (ROOT / "configs" / "fast.yaml").read_text()
+    assert "  rule: fraction\n" in text
+    cfg = tmp_path / "optimal.yaml"
+    cfg.write_text(text.replace("  rule: fraction\n", "  rule: optimal\n"))
+    mins = {}
+    for name, line in (("fraction", ""), ("optimal", f"config: {cfg}\n")):
+        out = tmp_path / f"{name}.mcap"
+        run_plan(request(tmp_path, line), out, None, None, None)
+        d = read_plan(out)
+        mins[name] = d.arr("/cable_robot", "cable_tensions").min()
+        if name == "optimal":
+            att = json.loads(d.attachments["config.json"].data)
+            assert att["pose_distribution"]["rule"] == "optimal" and "pose_rule" in att
+            assert math.degrees(d.num("/cable_robot", "cabin_tilt").max()) <= 15.0
+    assert mins["optimal"] > mins["fraction"] + 5e3
