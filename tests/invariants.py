@@ -45,6 +45,7 @@ LIMIT_SET = {"observe": "observe", "start": "start", "termination": "termination
 REL = 1e-9          # relative slack on limits (float rounding), as fastplan_cli.checks
 CLOSURE_M = 1e-9    # forward-kinematics closure, m
 CLOSURE_RAD = 1e-12
+EPS = np.finfo(float).eps
 
 
 def _rz(a):
@@ -197,7 +198,8 @@ def check_plan(plan: PlanData | str | Path, *, relative_fd: float = 1e-6) -> lis
                180 / math.pi)
         if t.size > 2:
             fd = (ang[2:] - ang[:-2]) / (2 * h)
-            tol = L["jerk"] * h * h / 6 + relative_fd * np.abs(rate[1:-1]) + 1e-12
+            tol = (L["jerk"] * h * h / 6 + relative_fd * np.abs(rate[1:-1]) + 1e-12
+                   + 8 * EPS * np.max(np.abs(ang)) / (2 * h))
             r.over(f"{mech} rate vs finite differences of the angle", t[1:-1],
                    np.abs(fd - rate[1:-1]), tol, " deg/s", 180 / math.pi)
             r.over(f"{mech} jerk (finite differences of the acceleration)", t[1:],
@@ -229,12 +231,15 @@ def check_plan(plan: PlanData | str | Path, *, relative_fd: float = 1e-6) -> lis
         fd_v = (p[2:] - p[:-2]) / (2 * h)
         fd_a = (v[2:] - v[:-2]) / (2 * h)
         vm, am = np.linalg.norm(v[1:-1], axis=1), np.linalg.norm(a[1:-1], axis=1)
+        # Rounding of the differenced values: a few ulps of |p| (160 m) over 2h.
+        p_round = 8 * EPS * np.linalg.norm(p[1:-1], axis=1) / (2 * h)
+        v_round = 8 * EPS * np.max(np.abs(v)) / (2 * h)
         r.over("continuity: velocity vs finite differences of position", t[1:-1],
                np.linalg.norm(fd_v - v[1:-1], axis=1),
-               J * h * h / 6 + relative_fd * vm + 1e-12, " mm/s", 1e3)
+               J * h * h / 6 + relative_fd * vm + p_round + 1e-12, " mm/s", 1e3)
         r.over("continuity: acceleration vs finite differences of velocity", t[1:-1],
                np.linalg.norm(fd_a - a[1:-1], axis=1),
-               J * h / 2 + relative_fd * am + 1e-12, " mm/s^2", 1e3)
+               J * h / 2 + relative_fd * am + v_round + 1e-12, " mm/s^2", 1e3)
         r.over("continuity: acceleration step", t[1:], np.linalg.norm(np.diff(a, axis=0), axis=1),
                np.maximum(jlim[1:], jlim[:-1]) * h, " mm/s^2", 1e3, 1e-12)
     return r.lines

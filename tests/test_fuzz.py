@@ -65,7 +65,7 @@ NASTY = ["", "~", "null", "[]", "{}", "0", "-0", "1e999", ".nan", "-.inf", "yes"
          "2026-02-30T00:00:00Z", "2026-12-31T23:59:60Z", "\"\"", "'x'", "&a 1", "*a",
          "!!python/name:os.system", "!tag x", "0 s", "-1 s", "1e-9 s", "999999 h", "10",
          "3 Hz", "0 Hz", "1e308 Hz", "nan Hz", "95 deg", "-91 deg", "25h", "24:00:00",
-         "20 arcmin", "15 arcsec/s", "1 kHz", "0.1 kHz", "\u00e9", "\x00", "\x07", "\t",
+         "20 arcmin", "15 arcsec/s", "0.5 Hz", "0.001 kHz", "\u00e9", "\x00", "\x07", "\t",
          "{a: 1, a: 2}", "[1, [2, [3]]]", "park", "otf", "track", "TrackingWithAngle",
          "'05h34m31.94s'", "+90 deg", "1 ns", "1 ms", "1e6 mm", "-1e-300 deg"]
 
