@@ -37,10 +37,43 @@ class Where:
 
 @dataclass(frozen=True)
 class Target:
-    """ICRS coordinates (rad) with optional proper motion etc. (see astrometry.Target)."""
+    """ICRS coordinates (rad) with optional space motion (see astrometry.Target): proper motion
+    ``pm_ra_cosdec``, ``pm_dec`` (rad/yr; mu_alpha* includes cos dec), ``parallax`` (rad),
+    ``radial_velocity`` (m/s) at the Julian epoch ``epoch`` (years)."""
 
     ra: float
     dec: float
+    pm_ra_cosdec: float = 0.0
+    pm_dec: float = 0.0
+    parallax: float = 0.0
+    radial_velocity: float = 0.0
+    epoch: float = 2000.0
+
+
+@dataclass(frozen=True)
+class Scan:
+    """An on-the-fly map: rows along RA (constant Dec) or Dec (constant RA), true angles."""
+
+    direction: str          # ra | dec
+    speed: float            # rad/s on the sky along the row
+    length: float           # rad on the sky
+    rows: int
+    spacing: float          # rad between adjacent rows at the map centre
+    pattern: str            # zigzag | raster
+
+    @property
+    def row_duration_s(self) -> float:
+        return self.length / self.speed
+
+
+@dataclass(frozen=True)
+class Off:
+    """The off position of an on/off observation: offsets (true angles, east and north
+    positive) from the target, or an absolute position."""
+
+    ra_offset: float = 0.0
+    dec_offset: float = 0.0
+    target: Target | None = None
 
 
 @dataclass(frozen=True)
@@ -52,12 +85,27 @@ class Observation:
     target: Target | None
     rotation: float | None         # multibeam position angle on the sky, rad
     where: Where
+    scan: Scan | None = None       # otf, basketweave
+    off: Off | None = None         # onoff
+    on_time_s: float | None = None
+    off_time_s: float | None = None
+    cycles: int | None = None
+    position: tuple[float, float] | None = None   # drift at a fixed (az, za), rad
 
     @property
     def end_ns(self) -> int | None:
-        if self.start_ns is None or self.duration_s is None:
+        """End of useful data: exact for track, drift and park; for maps and on/off the
+        sum of their observing time, a lower bound (the planner adds the transitions)."""
+        if self.start_ns is None:
             return None
-        return self.start_ns + round(self.duration_s * 1e9)
+        if self.duration_s is not None:
+            return self.start_ns + round(self.duration_s * 1e9)
+        if self.scan is not None:
+            maps = 2 if self.mode == "basketweave" else 1
+            return self.start_ns + round(maps * self.scan.rows * self.scan.row_duration_s * 1e9)
+        if self.cycles is not None:
+            return self.start_ns + round(self.cycles * (self.on_time_s + self.off_time_s) * 1e9)
+        return None
 
 
 @dataclass(frozen=True)
@@ -106,23 +154,130 @@ class _WhereMap(S.Map):
 _NAME = S.String(pattern=NAME_PATTERN, max_length=64,
                  hint="use 1-64 letters, digits, '.', '_' or '-'",
                  description="unique name: letters, digits, . _ - (at most 64)")
-_TARGET = S.Map({"ra": S.Angle("ra"), "dec": S.Angle("dec")}, required=("ra", "dec"),
-                build=lambda d, n: Target(d["ra"], d["dec"]),
-                description="ICRS position of the source")
+_PM = S.Quantity("angular_rate", minimum=-1e-6, maximum=1e-6, example="10 mas/yr",
+                 description="proper motion")
+
+
+def _icrs_target(d, n) -> Target:
+    return Target(d["ra"], d["dec"], d["pm_ra_cosdec"].si if "pm_ra_cosdec" in d else 0.0,
+                  d["pm_dec"].si if "pm_dec" in d else 0.0,
+                  d["parallax"].si if "parallax" in d else 0.0,
+                  d["radial_velocity"].si if "radial_velocity" in d else 0.0,
+                  float(d.get("epoch", 2000.0)))
+
+
+def _galactic_target(d, n) -> Target:
+    import erfa
+    ra, dec = erfa.g2icrs(d["l"].si, d["b"].si)
+    return Target(float(ra) % (2 * math.pi), float(dec))
+
+
+_TARGET = S.OneOf((), (
+    (frozenset({"ra", "dec"}), S.Map(
+        {"ra": S.Angle("ra"), "dec": S.Angle("dec"), "pm_ra_cosdec": _PM, "pm_dec": _PM,
+         "parallax": S.Quantity("angle", nonnegative=True, maximum=1e-5, example="2 mas"),
+         "radial_velocity": S.Quantity("speed", minimum=-3e7, maximum=3e7,
+                                       example="20 km/s"),
+         "epoch": S.Number(minimum=1900.0, maximum=2100.0,
+                           description="Julian epoch of the position, e.g. 2016.0")},
+        required=("ra", "dec"), build=_icrs_target,
+        description="ICRS position, optionally with proper motion (mu_alpha* = dRA/dt cos dec), "
+                    "parallax and radial velocity at a Julian epoch")),
+    (frozenset({"l", "b"}), S.Map(
+        {"l": S.Quantity("angle", example="184.5575 deg"),
+         "b": S.Quantity("angle", minimum=-math.pi / 2, maximum=math.pi / 2,
+                         example="-5.7843 deg")},
+        required=("l", "b"), build=_galactic_target, description="galactic coordinates")),
+), description="the source: {ra, dec, ...} (ICRS) or {l, b} (galactic)")
 _DURATION = S.Quantity("duration", positive=True, minimum=1.0, maximum=7 * 86400.0,
                        example="20 min",
                        description="duration, e.g. '20 min'")
 _ROTATION = S.Quantity("angle", minimum=-2 * math.pi, maximum=2 * math.pi,
                        description="multibeam position angle on the sky, north through east")
 
+def _scan_fields(with_direction: bool) -> dict:
+    fields = {
+        "speed": S.Quantity("angular_rate", positive=True, maximum=math.radians(1.0),
+                            example="15 arcsec/s", description="scan speed on the sky"),
+        "length": S.Quantity("angle", positive=True, maximum=math.radians(10.0),
+                             example="30 arcmin", description="row length on the sky"),
+        "rows": S.Number(integer=True, minimum=1, maximum=1000, description="number of rows"),
+        "spacing": S.Quantity("angle", positive=True, maximum=math.radians(5.0),
+                              example="21.66 arcmin", description="row spacing on the sky"),
+        "pattern": S.Enum(("zigzag", "raster"), description="zigzag reverses each row; raster "
+                          "flies back"),
+    }
+    if with_direction:
+        fields = {"direction": S.Enum(("ra", "dec"), description="rows along RA or Dec"),
+                  **fields}
+    return fields
+
+
+def _scan(d, n) -> Scan:
+    return Scan(d.get("direction", "ra"), d["speed"].si, d["length"].si, int(d["rows"]),
+                d["spacing"].si, d.get("pattern", "zigzag"))
+
+
+_SCAN = S.Map(_scan_fields(True), required=("direction", "speed", "length", "rows", "spacing"),
+              build=_scan, description="on-the-fly map")
+_WEAVE = S.Map(_scan_fields(False), required=("speed", "length", "rows", "spacing"),
+               build=_scan, description="basketweave: an RA map, then a Dec map")
+_OFFSET = S.Quantity("angle", minimum=-math.radians(10), maximum=math.radians(10),
+                     example="30 arcmin")
+_OFF = S.OneOf((), (
+    (frozenset({"ra_offset", "dec_offset"}),
+     S.Map({"ra_offset": _OFFSET, "dec_offset": _OFFSET}, required=("ra_offset", "dec_offset"),
+           build=lambda d, n: Off(d["ra_offset"].si, d["dec_offset"].si),
+           description="offsets on the sky, east and north positive")),
+    (frozenset({"ra", "dec", "l", "b"}),
+     S.Map({"ra": S.Angle("ra"), "dec": S.Angle("dec")}, required=("ra", "dec"),
+           build=lambda d, n: Off(target=Target(d["ra"], d["dec"])),
+           description="an absolute off position (ICRS)")),
+), description="off position: {ra_offset, dec_offset} or {ra, dec}")
+_POSITION = S.Map({"az": S.Quantity("angle", example="180 deg"),
+                   "za": S.Quantity("angle", nonnegative=True, maximum=math.pi / 2,
+                                    example="20 deg")},
+                  required=("az", "za"), description="observed azimuth (north through east) "
+                                                     "and zenith angle of the pointing")
+_TIME_PART = S.Quantity("duration", positive=True, minimum=1.0, maximum=86400.0,
+                        example="60 s")
+
+
+def _drift_check(d, node, path, ctx):
+    if ("target" in d) == ("position" in d):
+        ctx.fail(node, path, "a drift needs either 'target' (drift through it, crossing the "
+                             "beam centre half-way) or 'position' ({az, za}), not both")
+
+
 OBSERVATION_SPEC = S.Tagged("mode", {
     "track": _WhereMap({"name": _NAME, "target": _TARGET, "start": S.Time(),
                         "duration": _DURATION, "rotation": _ROTATION},
                        required=("name", "target", "start", "duration"),
                        description="track a source for a duration"),
+    "otf": _WhereMap({"name": _NAME, "target": _TARGET, "start": S.Time(), "scan": _SCAN,
+                      "rotation": _ROTATION},
+                     required=("name", "target", "start", "scan"),
+                     description="on-the-fly map centred on the target; start = first row"),
+    "drift": _WhereMap({"name": _NAME, "target": _TARGET, "position": _POSITION,
+                        "start": S.Time(), "duration": _DURATION, "rotation": _ROTATION},
+                       required=("name", "start", "duration"), extra_check=_drift_check,
+                       description="hold the feed still while the sky drifts through"),
+    "onoff": _WhereMap({"name": _NAME, "target": _TARGET, "off": _OFF, "start": S.Time(),
+                        "on_time": _TIME_PART, "off_time": _TIME_PART,
+                        "cycles": S.Number(integer=True, minimum=1, maximum=1000),
+                        "rotation": _ROTATION},
+                       required=("name", "target", "off", "start", "on_time", "off_time",
+                                 "cycles"),
+                       description="on, off, on, off... tracks; start = the first on"),
+    "basketweave": _WhereMap({"name": _NAME, "target": _TARGET, "start": S.Time(),
+                              "scan": _WEAVE, "rotation": _ROTATION},
+                             required=("name", "target", "start", "scan"),
+                             description="an RA map, then a Dec map of the same field"),
     "park": _WhereMap({"name": _NAME, "start": S.Time()}, required=("name",),
                       description="send the feed to the park position"),
-}, aliases={"Tracking": "track", "TrackingWithAngle": "track"},
+}, aliases={"Tracking": "track", "TrackingWithAngle": "track", "Drift": "drift",
+            "DriftWithAngle": "drift", "OnOff": "onoff", "OnTheFlyMapping": "otf",
+            "MultiBeamOTF": "otf", "BasketWeaving": "basketweave"},
     description="one observation", build=lambda d: _observation(d))
 
 _START_FROM = S.OneOf(("park",), (
@@ -167,11 +322,16 @@ def _start_from(value) -> StartFrom:
 
 
 def _observation(d) -> Observation:
+    pos = d.get("position")
     return Observation(name=d["name"], mode=d["_mode"], start_ns=d.get("start"),
                        duration_s=d["duration"].si if "duration" in d else None,
                        target=d.get("target"),
                        rotation=d["rotation"].si if "rotation" in d else None,
-                       where=d["_where"])
+                       where=d["_where"], scan=d.get("scan"), off=d.get("off"),
+                       on_time_s=d["on_time"].si if "on_time" in d else None,
+                       off_time_s=d["off_time"].si if "off_time" in d else None,
+                       cycles=int(d["cycles"]) if "cycles" in d else None,
+                       position=(pos["az"].si, pos["za"].si) if pos else None)
 
 
 def parse_request(data: bytes, file: str) -> Request:

@@ -489,6 +489,10 @@ class OneOf(Spec):
         if isinstance(node, yaml.ScalarNode):
             if node.value in self.keywords:
                 return node.value
+            if not self.keywords:
+                forms = ", ".join("{" + ", ".join(m.required) + "}" for _, m in self.maps)
+                ctx.fail(node, path, f"expected a mapping such as {forms}, found "
+                                     f"{describe(node)} {node.value!r}")
             ctx.fail(node, path, f"{node.value!r} is not one of {', '.join(self.keywords)} "
                                  f"or a mapping")
         if isinstance(node, yaml.MappingNode):
@@ -496,12 +500,13 @@ class OneOf(Spec):
             for trigger, m in self.maps:
                 if keys & trigger:
                     return m.parse(node, path, ctx)
-        forms = ", ".join(list(self.keywords) + ["{" + ", ".join(m.fields) + "}"
+        forms = ", ".join(list(self.keywords) + ["{" + ", ".join(m.required or m.fields) + "}"
                                                  for _, m in self.maps])
         ctx.fail(node, path, f"expected one of {forms}")
 
     def json_schema(self):
-        return {"oneOf": [{"enum": list(self.keywords)}] + [m.json_schema() for _, m in self.maps],
+        alts = [{"enum": list(self.keywords)}] if self.keywords else []
+        return {"oneOf": alts + [m.json_schema() for _, m in self.maps],
                 "description": self.description}
 
 
