@@ -34,7 +34,7 @@ def taylor_derivatives(g: Callable[[np.ndarray], np.ndarray], p: np.ndarray, v: 
     n = p.shape[0]
     tau = (_K * h)[:, None, None]
     q = p[None] + tau * v[None] + tau**2 / 2 * a[None] + tau**3 / 6 * j[None]
-    vals = np.asarray(g(q.reshape(-1, 3)))
+    vals = np.asarray(g(q.reshape(-1, p.shape[1])))
     vals = vals.reshape((7, n) + vals.shape[1:])
     g1 = np.tensordot(_W1, vals, axes=(0, 0)) / h
     g2 = np.tensordot(_W2, vals, axes=(0, 0)) / h**2
