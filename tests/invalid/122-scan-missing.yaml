@@ -1,0 +1,7 @@
+version: 1
+rate: 1 Hz
+observations:
+  - name: m31
+    mode: otf
+    target: {ra: "00h42m44.3s", dec: "+41d16m09s"}
+    start: 2026-12-13T12:00:00Z
