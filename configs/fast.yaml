@@ -78,7 +78,7 @@ feed_limits:                        # magnitudes of the feed phase centre's vect
   observe:      {speed: 50 mm/s, acceleration: 10 mm/s^2, jerk: 10 mm/s^3}   # Table 1 A_max; speed, jerk ASSUMPTION
   start:        {speed: 50 mm/s, acceleration: 10 mm/s^2, jerk: 10 mm/s^3}   # Table 1 A_max; speed, jerk ASSUMPTION
   termination:  {speed: 50 mm/s, acceleration: 10 mm/s^2, jerk: 10 mm/s^3}   # Table 1 A_max; speed, jerk ASSUMPTION
-  transition:   {speed: 50 mm/s, acceleration: 15 mm/s^2, jerk: 15 mm/s^3}   # Table 1 A_t-max; speed, jerk ASSUMPTION
+  transition:   {speed: 400 mm/s, acceleration: 15 mm/s^2, jerk: 15 mm/s^3}  # Table 1 A_t-max; speed as switching (Table 1 V_s-max: no data is taken), jerk ASSUMPTION
   switch:       {speed: 400 mm/s, acceleration: 25 mm/s^2, jerk: 5 mm/s^3}   # Table 1 V_s-max, A_s-max; jerk ASSUMPTION
 
 defaults:

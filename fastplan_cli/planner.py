@@ -19,13 +19,12 @@ from . import astrometry as astro
 from . import iers
 from .config import Config, load_config
 from .errors import InfeasibleError, Problem, RequestError
-from .kinematics import chain, statics
+from .kinematics import statics
 from .kinematics.mechanisms import mechanism_states
 from .kinematics.rotations import tilt_torsion_angles
-from .paths import ChebyshevPath
 from .request import Observation, Request
-from .stages import (OBS_MARGIN_S, check_observation, hold, observe_track, path_feed, shift, start_termination,
-                     switch)
+from .observing import plan_observation
+from .stages import hold, shift, switch
 from .timeline import NS, Plan, Segment
 
 CHUNK_SAMPLES = 20_000
@@ -131,35 +130,6 @@ def earth_orientation(request: Request, res: Resolved, t_ns: int) -> astro.Earth
     return astro.EarthOrientation(d, xp, yp, src)
 
 
-def _target(obs: Observation) -> astro.Target:
-    return astro.Target(obs.target.ra, obs.target.dec)
-
-
-def _check_zenith(obs: Observation, track: astro.Track, res: Resolved,
-                  eop: astro.EarthOrientation):
-    limit = res.config.max_zenith_angle
-    n = max(2, int((obs.end_ns - obs.start_ns) / (10 * NS)) + 1)
-    t = np.linspace(obs.start_ns, obs.end_ns, n).round().astype(np.int64)
-    _, zd = track.observed(t)
-    if zd.max() <= limit:
-        return
-    k = int(np.argmax(zd > limit))
-    day = obs.start_ns - obs.start_ns % (86400 * NS)
-    windows = astro.windows_within(_target(obs), day, day + 86400 * NS, res.site, eop,
-                                   res.atmosphere, limit)
-    if windows:
-        when = ", ".join(f"{_utc(a)[11:19]} to {_utc(b)[11:19]}" for a, b in windows)
-        hint = f"that day ({_utc(day)[:10]}) it is within the limit from {when} UTC"
-    else:
-        hint = f"it never comes within the limit on {_utc(day)[:10]}"
-    raise InfeasibleError(
-        f"observation {obs.name!r}: the target is at zenith angle "
-        f"{math.degrees(zd[k]):.2f} deg at {_utc(int(t[k]))}, beyond the "
-        f"{math.degrees(limit):g} deg limit; {hint}",
-        observation=obs.name, mechanism="feed", quantity="zenith_angle",
-        value=float(zd[k]), limit=limit)
-
-
 def _utc_full(t_ns: int) -> str:
     t = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc)
     frac = t_ns % NS
@@ -204,40 +174,22 @@ def _initial_position(request: Request, cfg: Config, end_state=None):
     return p, angle, t_end
 
 
-def _track_stages(obs: Observation, start_ns: int, res: Resolved, eop, pos, angle, m_obs, rule):
-    """The segments of one track observed from ``start_ns``: observe, start, termination, and
-    the switch from ``pos`` (planned from t = 0, to be shifted); plus the instant the start
-    segment begins, its first position and the switch's duration (ns)."""
-    cfg, r = res.config, res.config.focal_surface_radius
-    end_ns = start_ns + (obs.end_ns - obs.start_ns)
-    obs = replace(obs, start_ns=start_ns)
-    lo = start_ns - int(OBS_MARGIN_S * NS)
-    hi = end_ns + int(OBS_MARGIN_S * NS)
-    track = astro.prepare_track(_target(obs), lo, hi, res.site, eop, res.atmosphere)
-    _check_zenith(obs, track, res, eop)
-    path = ChebyshevPath.fit(track.direction, lo, hi)
-    P = path_feed(path, r)
-    observe = observe_track(obs.name, obs.target, start_ns, end_ns, path, r, m_obs)
-    check_observation(observe.feed, start_ns, end_ns, cfg, obs.name, rule)
-    start = start_termination("start", P, start_ns, (start_ns - lo) / NS, cfg, obs.name,
-                              m_obs, rule)
-    term = start_termination("termination", P, end_ns, (end_ns - lo) / NS, cfg, obs.name,
-                             m_obs, rule)
-    ready = start.start_ns if start else start_ns
-    p1 = np.asarray((start or observe).feed(np.array([ready])).p[0])
-    legs = switch(pos, p1, 0, angle, m_obs, cfg, obs.name, rule)
+def _stages(obs: Observation, start_ns: int, res: Resolved, eop, pos, angle, rule):
+    """An observation's own segments from ``start_ns`` and the switch that brings the feed
+    from rest at ``pos`` to where they begin (planned from t = 0, to be shifted)."""
+    op = plan_observation(obs, start_ns, res, eop, rule, angle)
+    legs = switch(pos, op.p1, 0, angle, op.m1, res.config, obs.name, rule)
     need = sum(s.end_ns - s.start_ns for s in legs)
-    return observe, start, term, ready, p1, legs, need
+    return op, legs, need
 
 
-def _earliest_start(obs, res, eop, pos, angle, m_obs, rule, t_free: int) -> int:
+def _earliest_start(obs, res, eop, pos, angle, rule, t_free: int) -> int:
     """Earliest whole second at which ``obs`` could start after the feed is free at
     ``t_free``: the target moves on the sky meanwhile, so iterate to a fixed point."""
     t = obs.start_ns
     for _ in range(20):
-        _, start, _, ready, _, _, need = _track_stages(obs, t, res, eop, pos, angle, m_obs,
-                                                         rule)
-        lead = t - ready
+        op, _, need = _stages(obs, t, res, eop, pos, angle, rule)
+        lead = t - op.ready_ns
         nxt = -(-(t_free + need + lead) // NS) * NS
         if nxt <= t:
             return t
@@ -255,7 +207,6 @@ def build_plan(request: Request, options: Options = Options(),
     """
     res = resolve(request, options)
     cfg = res.config
-    r = cfg.focal_surface_radius
     rule = res.rule
     pos, angle, not_before = _initial_position(request, cfg, end_state)
     segments: list[Segment] = []
@@ -285,15 +236,14 @@ def build_plan(request: Request, options: Options = Options(),
             continue
         eop = earth_orientation(request, res, obs.start_ns)
         first_eop = first_eop or eop
-        m_obs = angle
-        tr = _track_stages(obs, obs.start_ns, res, eop, pos, angle, m_obs, rule)
-        observe, start, term, ready, p1, legs, need = tr
+        op, legs, need = _stages(obs, obs.start_ns, res, eop, pos, angle, rule)
+        ready = op.ready_ns
         if t_free is None:
             t0 = ((ready - need) // res.period_ns) * res.period_ns
         else:
             t0 = t_free
             if t0 + need > ready:
-                earliest = _earliest_start(obs, res, eop, pos, angle, m_obs, rule, t_free)
+                earliest = _earliest_start(obs, res, eop, pos, angle, rule, t_free)
                 raise InfeasibleError(
                     f"observation {obs.name!r}: the switch from {prev_name!r} takes "
                     f"{need / NS:.1f} s and the start segment "
@@ -307,17 +257,10 @@ def build_plan(request: Request, options: Options = Options(),
         segments += legs
         t_ready_free = legs[-1].end_ns if legs else t0
         if ready > t_ready_free:
-            segments.append(hold(p1, m_obs, t_ready_free, ready, obs.name))
-        if start:
-            segments.append(start)
-        segments.append(observe)
-        if term:
-            segments.append(term)
-            pos = np.asarray(term.feed(np.array([term.end_ns])).p[0])
-            t_free = term.end_ns
-        else:
-            pos = np.asarray(observe.feed(np.array([obs.end_ns])).p[0])
-            t_free = obs.end_ns
+            segments.append(hold(op.p1, op.m1, t_ready_free, ready, obs.name))
+        segments += op.segments
+        pos, t_free = op.p2, op.end_ns
+        m_obs = op.m2
         angle, prev_name = m_obs, obs.name
     # The plan ends at rest on a grid instant, so that its last sample is its end state (and
     # a later plan can chain from it).

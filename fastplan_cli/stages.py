@@ -325,7 +325,7 @@ def path_feed(path: ChebyshevPath, radius: float):
     path's origin: ``p = -r s(tau)`` and its derivatives, shape (4, N, 3)."""
 
     def at(tau_s):
-        return -radius * path.evaluate_s(tau_s)
+        return -radius * path.evaluate_s(tau_s)[:, :, :3]
 
     return at
 
@@ -371,6 +371,18 @@ def check_observation(feed: Callable[[np.ndarray], FeedState], start_ns: int, en
                    (name, "acceleration", ms.ab[2, :, k], ab.limits.acceleration, "deg/s^2"),
                    (name, "jerk", ms.ab[3, :, k], ab.limits.jerk, "deg/s^3")]
     checks.append(("cabin", "tilt", ms.pose.cabin_tilt, cab.range, "deg"))
+    fl = config.feed_limits["observe"]
+    feed_checks = [("speed", fs.v, fl.speed, "mm/s"), ("acceleration", fs.a, fl.acceleration,
+                                                       "mm/s^2"), ("jerk", fs.j, fl.jerk, "mm/s^3")]
+    for qty, vec, limit, unit in feed_checks:
+        peak = float(np.max(np.linalg.norm(vec, axis=1)))
+        if peak > limit:
+            raise InfeasibleError(
+                f"observation {observation!r} itself moves the feed at a {qty} of "
+                f"{peak * 1e3:.4g} {unit}, beyond the observing limit of {limit * 1e3:.4g} "
+                f"{unit}; scan slower or relax feed_limits.observe in the config",
+                observation=observation, mechanism="feed", quantity=qty, value=peak,
+                limit=limit)
     for mech, qty, values, limit, unit in checks:
         peak = float(np.max(np.abs(values)))
         is_range = qty in ("angle", "tilt")

@@ -78,7 +78,7 @@ OBS = "observations:\n  - name: a\n    mode: track\n    target: {ra: 1 deg, dec:
     ("version: 1\nversion: 1\n" + OBS,
      ["error: r.yaml:2:1: version: duplicate key (first given on line 1); keep one"]),
     ("version: 1\n" + OBS.replace("mode: track", "mode: trak"),
-     ["error: r.yaml:4:11: observations[0].mode: 'trak' is not one of track, park; did you "
+     ["error: r.yaml:4:11: observations[0].mode: 'trak' is not one of track, otf, drift, onoff, basketweave, park; did you "
       "mean 'track'?"]),
     ("version: 1\n" + OBS.replace("1 min", "20:00"),
      ["error: r.yaml:7:15: observations[0].duration: unquoted '20:00' is read by YAML as a "

@@ -1,0 +1,437 @@
+"""The segments of one observation, in every mode: its observing pieces (a track, the rows of
+a map, the on and off tracks of an on/off, a drift), the transitions or changes between them,
+and the start and termination segments at its ends, with the multibeam angle that holds the
+requested position angle on the sky.
+
+Takes values (the observation, its start, the resolved options) and returns an
+:class:`ObservationPlan`; the planner puts a switch and a hold in front of it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import astrometry as astro
+from . import motion
+from .errors import InfeasibleError
+from .kinematics import chain
+from .paths import ChebyshevPath
+from .scans import (SkyLine, astro_target, build_transition, fit_sky, map_rows, multibeam_angle,
+                    nearest_equivalent, offset, plan_transition, position_angle_frame,
+                    _atco13_dirs)
+from .stages import (OBS_MARGIN_S, _mech, angle_eval, ceil_ns, check_observation, mechanism_peak,
+                     path_feed, start_termination)
+from .timeline import NS, AngleState, FeedState, Segment
+
+TRANSITION_MARGIN_S = 120.0    # rows' sky paths are fitted this far beyond their ends
+
+
+@dataclass(frozen=True)
+class ObservationPlan:
+    segments: list            # start ... termination, contiguous
+    ready_ns: int             # when the first segment begins (the feed at rest at p1)
+    p1: np.ndarray
+    m1: float                 # multibeam angle there
+    end_ns: int               # when the last segment ends (at rest at p2)
+    p2: np.ndarray
+    m2: float
+    info: dict
+
+
+@dataclass
+class _Piece:
+    kind: str                  # observe
+    label: str | None
+    row: int | None
+    line: SkyLine | None       # ICRS path of the beam centre (None: drift at a fixed pose)
+    start_ns: int
+    end_ns: int
+    path: ChebyshevPath | None = None
+    lo_ns: int = 0
+    segment: Segment | None = None
+
+
+class _Ctx:
+    def __init__(self, obs, res, eop, rule, angle):
+        self.obs, self.res, self.eop, self.rule = obs, res, eop, rule
+        self.cfg = res.config
+        self.r = res.config.focal_surface_radius
+        self.angle = angle          # multibeam angle the observation starts from
+        self.frame = obs.rotation is not None
+
+    def fit(self, line: SkyLine, t0: int, t1: int) -> ChebyshevPath:
+        return fit_sky(line, t0, t1, self.res.site, self.eop, self.res.atmosphere, self.frame)
+
+
+def _za_check(ctx: _Ctx, piece: _Piece):
+    n = max(2, int((piece.end_ns - piece.start_ns) / (10 * NS)) + 1)
+    t = np.linspace(piece.start_ns, piece.end_ns, n).round().astype(np.int64)
+    s = piece.path.evaluate(t)[0][:, :3]
+    za = np.arctan2(np.hypot(s[:, 0], s[:, 1]), s[:, 2])
+    lim = ctx.cfg.max_zenith_angle
+    if za.max() > lim:
+        k = int(np.argmax(za > lim))
+        what = "the target" if piece.row is None and piece.label is None else (
+            f"row {piece.row}" if piece.row is not None else f"the {piece.label} position")
+        raise InfeasibleError(
+            f"observation {ctx.obs.name!r}: {what} reaches zenith angle "
+            f"{math.degrees(za[k]):.2f} deg at {_utc(int(t[k]))}, beyond the "
+            f"{math.degrees(lim):g} deg limit: the observation leaves the workspace partway; "
+            f"start it earlier or later, or make it smaller",
+            observation=ctx.obs.name, mechanism="feed", quantity="zenith_angle",
+            value=float(za[k]), limit=lim)
+
+
+def _observe_segment(ctx: _Ctx, piece: _Piece) -> Segment:
+    feed = sky_feed_from(piece.path, ctx.r)
+    line = piece.line
+
+    def sky(t_ns):
+        return line.radec(t_ns)
+
+    return Segment(kind="observe", observation=ctx.obs.name, start_ns=piece.start_ns,
+                   end_ns=piece.end_ns, feed=feed, multibeam=angle_eval(None, ctx.angle, 0),
+                   sky=sky, label=piece.label, row=piece.row, limits="observe")
+
+
+def sky_feed_from(path: ChebyshevPath, r: float):
+    def feed(t_ns):
+        v = path.evaluate(t_ns)[:, :, :3]
+        return FeedState(-r * v[0], -r * v[1], -r * v[2], -r * v[3])
+    return feed
+
+
+def _state_at(ctx: _Ctx, line_at, t_ns: int) -> FeedState:
+    """Feed state at ``t_ns`` of a piece whose sky line starts then (a short local fit)."""
+    line = line_at(t_ns)
+    path = fit_sky(line, t_ns - 5 * NS, t_ns + 5 * NS, ctx.res.site, ctx.eop,
+                   ctx.res.atmosphere, False)
+    return sky_feed_from(path, ctx.r)(np.array([t_ns]))
+
+
+def _multibeam_path(ctx: _Ctx, piece: _Piece, current: float) -> tuple[ChebyshevPath, float]:
+    """Fit of the multibeam angle that holds the requested position angle over the piece,
+    shifted by whole 60-deg periods to stay in range nearest ``current``."""
+    rule, geom = ctx.rule, ctx.cfg.geometry
+    state = {}
+
+    def raw(t_ns):
+        v = piece.path.evaluate(t_ns)[0]
+        p = -ctx.r * v[:, :3]
+        pose = chain.inverse(p, geom, None if rule is None else rule.cabin_rotation(p))
+        north, east = position_angle_frame(piece.path, t_ns)
+        m = multibeam_angle(pose.cabin_rotation @ pose.ab_rotation, north, east,
+                            ctx.obs.rotation)
+        order = np.argsort(t_ns)
+        m_sorted = nearest_equivalent(m[order], state.get("ref", current),
+                                      ctx.cfg.multibeam.range)
+        out = np.empty_like(m)
+        out[order] = m_sorted
+        return out[None, :]
+
+    t0, t1 = piece.start_ns, piece.end_ns
+    # Choose the branch once, from a coarse sampling, then fit on that branch.
+    tc = np.linspace(t0, t1, 9).round().astype(np.int64)
+    state["ref"] = current
+    first = raw(tc)[0]
+    state["ref"] = float(first[0])
+    path = ChebyshevPath.fit(raw, t0, t1, piece_s=600.0, degree=16)
+    return path, float(path.evaluate(np.array([t1]))[0, 0, 0])
+
+
+def _mb_eval(path: ChebyshevPath):
+    def ev(t_ns):
+        v = path.evaluate(np.asarray(t_ns, dtype=np.int64))[:, :, 0]
+        return AngleState(v[0], v[1], v[2], v[3])
+    return ev
+
+
+def _mb_state(path, t_ns) -> motion.State:
+    v = path.evaluate(np.array([t_ns]))[:, 0, 0]
+    return motion.State(float(v[0]), float(v[1]), float(v[2]))
+
+
+def _pieces(ctx: _Ctx, start_ns: int) -> list[_Piece]:
+    """The observing pieces without times beyond the first (maps and on/off get theirs as the
+    transitions are planned)."""
+    obs = ctx.obs
+    t = obs.target
+    if obs.mode in ("otf", "basketweave"):
+        dirs = [obs.scan.direction] if obs.mode == "otf" else ["ra", "dec"]
+        out = []
+        for d in dirs:
+            for row in map_rows(t.ra, t.dec, obs.scan, d):
+                out.append((row, "ra" if obs.mode == "basketweave" and d == "ra" else
+                            ("dec" if obs.mode == "basketweave" else None)))
+        return [_Piece("observe", label, row.index, None, 0, 0, lo_ns=0) for row, label in out], \
+            [row for row, _ in out]
+    if obs.mode == "onoff":
+        if obs.off.target is not None:
+            off_ra, off_dec = obs.off.target.ra, obs.off.target.dec
+        else:
+            off_ra, off_dec = offset(t.ra, t.dec, obs.off.ra_offset, obs.off.dec_offset)
+        pieces = []
+        for _ in range(obs.cycles):
+            pieces.append(_Piece("observe", "on", None, SkyLine(t.ra, t.dec, 0, target=t), 0, 0))
+            pieces.append(_Piece("observe", "off", None, SkyLine(off_ra, off_dec, 0), 0, 0))
+        return pieces, None
+    return [_Piece("observe", None, None, SkyLine(t.ra, t.dec, 0, target=t), 0, 0)], None
+
+
+def plan_observation(obs, start_ns: int, res, eop, rule, angle: float) -> ObservationPlan:
+    """All segments of one observation (not park) starting its useful data at ``start_ns``."""
+    ctx = _Ctx(obs, res, eop, rule, angle)
+    if obs.mode == "drift":
+        return _plan_drift(ctx, start_ns)
+    cfg, r = ctx.cfg, ctx.r
+    pieces, rows = _pieces(ctx, start_ns)
+    change_lim = cfg.feed_limits["switch" if obs.mode == "onoff" else "transition"]
+    change_kind = "switch_focal" if obs.mode == "onoff" else "transition"
+    segments: list[Segment] = []
+    t = start_ns
+    mb_paths: list = []
+    m_cur = angle
+    info = {"transitions": []}
+    for i, piece in enumerate(pieces):
+        if rows is not None:
+            row = rows[i]
+            dur_s = row.duration_s
+
+            def line_at(ts, row=row):
+                return row.line(ts)
+        else:
+            dur_s = obs.on_time_s if piece.label == "on" else (
+                obs.off_time_s if piece.label == "off" else obs.duration_s)
+
+            def line_at(ts, base=piece.line):
+                return replace(base, t0_ns=ts)
+        if i > 0:
+            prev = segments[-1]
+            t_end = prev.end_ns
+            a = prev.feed(np.array([t_end]))
+            guess = 5.0
+
+            def target(T, line_at=line_at, t_end=t_end):
+                return _state_at(ctx, line_at, t_end + ceil_ns(T))
+
+            what = (f"transition to row {piece.row}" if piece.row is not None else
+                    f"change to the {piece.label} position")
+            tr, T = plan_transition(a, target, change_lim, r, what, guess)
+            T, tr, who = _stretch_transition(ctx, a, target, change_lim, T, tr, change_kind)
+            # A millisecond of slack keeps the duration reachable once the next piece's path
+            # is fitted at its rounded start.
+            t = t_end + ceil_ns(T + 1e-3)
+            trans_T = (t - t_end) / NS
+            pending = (t_end, trans_T, a, who, tr.beta)
+        dur_ns = round(dur_s * NS)
+        piece.start_ns, piece.end_ns = t, t + dur_ns
+        piece.line = line_at(t)
+        lo = t - int((OBS_MARGIN_S if i == 0 else TRANSITION_MARGIN_S) * NS)
+        hi = t + dur_ns + int((OBS_MARGIN_S if i == len(pieces) - 1 else TRANSITION_MARGIN_S)
+                              * NS)
+        if obs.mode == "track" and not ctx.frame:
+            track = astro.prepare_track(astro_target(obs.target), lo, hi, res.site, eop,
+                                        res.atmosphere)
+            piece.path = ChebyshevPath.fit(track.direction, lo, hi)
+        else:
+            piece.path = ctx.fit(piece.line, lo, hi)
+        piece.lo_ns = lo
+        if obs.mode == "track":
+            check_track_zenith(obs, piece.start_ns, piece.end_ns, res, eop)
+        _za_check(ctx, piece)
+        seg = _observe_segment(ctx, piece)
+        check_observation(seg.feed, seg.start_ns, seg.end_ns, cfg, obs.name, rule)
+        if ctx.frame:
+            mp, m_end = _multibeam_path(ctx, piece, m_cur)
+            seg = replace(seg, multibeam=_mb_eval(mp))
+            mb_paths.append(mp)
+            m_cur = m_end
+        if i > 0:
+            t_end, trans_T, a, who, beta = pending
+            b = seg.feed(np.array([t]))
+            tr = build_transition(a, b, change_lim, r, trans_T, beta)
+            mb = None
+            if ctx.frame:
+                m0 = _mb_state(mb_paths[-2], t_end)
+                m1 = _mb_state(mb_paths[-1], t)
+                mb = motion.fixed_duration(m0, m1, _mech(cfg.multibeam), tr.duration_s,
+                                           axis="multibeam").profile
+            segments.append(_transition_segment(ctx, tr, t_end, t, change_kind, mb, m_cur, who,
+                                                piece))
+            info["transitions"].append({"after": i - 1, "duration_s": trans_T,
+                                        "limited_by": who})
+        segments.append(seg)
+        t = piece.end_ns
+    # Start and termination along the first and last pieces' own paths.
+    first, last = pieces[0], pieces[-1]
+    P0 = path_feed(first.path, r)
+    start = start_termination("start", P0, first.start_ns, (first.start_ns - first.lo_ns) / NS,
+                              cfg, obs.name, angle, rule)
+    P1 = path_feed(last.path, r)
+    term = start_termination("termination", P1, last.end_ns, (last.end_ns - last.lo_ns) / NS,
+                             cfg, obs.name, m_cur, rule)
+    m1, m2 = angle, m_cur
+    if ctx.frame and start is not None:
+        start, m1 = _ramp_multibeam(ctx, start, mb_paths[0], first.start_ns, True)
+    if ctx.frame and term is not None:
+        term, m2 = _ramp_multibeam(ctx, term, mb_paths[-1], last.end_ns, False)
+    if start is not None:
+        segments.insert(0, start)
+    if term is not None:
+        segments.append(term)
+    ready = segments[0].start_ns
+    p1 = np.asarray(segments[0].feed(np.array([ready])).p[0])
+    end = segments[-1].end_ns
+    p2 = np.asarray(segments[-1].feed(np.array([end])).p[0])
+    return ObservationPlan(segments, ready, p1, float(m1), end, p2, float(m2), info)
+
+
+def _ramp_multibeam(ctx, seg: Segment, path, edge_ns: int, is_start: bool):
+    """The multibeam during a start (termination) segment: from rest to the observation's own
+    angle, rate and acceleration at its edge (and back to rest), position free."""
+    st = _mb_state(path, edge_ns)
+    T = seg.duration_s
+    lim = _mech(ctx.cfg.multibeam)
+    if is_start:
+        prof = motion.velocity_fixed_duration(motion.State(0.0), st.v, st.a, lim, T,
+                                              axis="multibeam").profile
+        shift = st.p - prof.end.p
+    else:
+        prof = motion.velocity_fixed_duration(motion.State(0.0, st.v, st.a), 0.0, 0.0, lim, T,
+                                              axis="multibeam").profile
+        shift = st.p
+
+    def ev(t_ns, prof=prof, shift=shift):
+        t = np.asarray(t_ns, dtype=np.int64)
+        u = (T + (t - edge_ns) / NS) if is_start else (t - edge_ns) / NS
+        x = prof.at(np.clip(u, 0.0, T))
+        return AngleState(x.p + shift, x.v, x.a, x.j)
+
+    rest = float(shift + (prof.p[0] if is_start else prof.end.p))
+    if np.abs(rest) > ctx.cfg.multibeam.range:
+        raise InfeasibleError(f"observation {ctx.obs.name!r}: the multibeam would leave its range "
+                              "while ramping", observation=ctx.obs.name, mechanism="multibeam")
+    return replace(seg, multibeam=ev), rest
+
+
+def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, piece):
+    T = tr.duration_s
+
+    def feed(t_ns):
+        return tr.state((np.asarray(t_ns, dtype=np.int64) - t0) / NS)
+
+    mbe = angle_eval(mb, m_cur, t0) if mb is not None else angle_eval(None, ctx.angle, t0)
+    return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1, feed=feed,
+                   multibeam=mbe, row=piece.row, label=None,
+                   limits="switch" if kind == "switch_focal" else "transition",
+                   info={"limited_by": who, "duration_s": T})
+
+
+def _stretch_transition(ctx, a, target, lim, T, tr, kind):
+    """Stretch a transition until the derived mechanisms fit (the target moves meanwhile)."""
+    who = "feed"
+    for _ in range(30):
+        u = np.linspace(0.0, T, max(50, int(T / 0.25) + 1))
+        fs = tr.state(u)
+        peak, ranges = mechanism_peak(fs, ctx.cfg, ctx.rule)
+        if ranges:
+            mech, qty, value, limit = ranges[0]
+            raise InfeasibleError(
+                f"observation {ctx.obs.name!r}: a {kind} takes the {mech} {qty} to "
+                f"{math.degrees(value):.3f} deg, beyond its range of {math.degrees(limit):g} deg",
+                observation=ctx.obs.name, mechanism=mech, quantity=qty, value=value,
+                limit=limit)
+        if peak.factor <= 1.0:
+            return T, tr, who
+        T *= max(peak.factor, 1.0005)
+        who = peak.mechanism
+        tr = build_transition(a, target(T), lim, ctx.r, T, tr.beta)
+        T = tr.duration_s
+    raise InfeasibleError(f"observation {ctx.obs.name!r}: no {kind} duration keeps the {who} "
+                          "within its limits", observation=ctx.obs.name, mechanism=who)
+
+
+def _utc(t_ns: int) -> str:
+    import datetime as dt
+    return dt.datetime.fromtimestamp(t_ns // NS, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def check_track_zenith(obs, start_ns: int, end_ns: int, res, eop) -> None:
+    """A tracked target beyond the zenith-angle limit at any time of its observation is
+    infeasible; say when that day it is within the limit."""
+    limit = res.config.max_zenith_angle
+    target = astro_target(obs.target)
+    n = max(2, int((end_ns - start_ns) / (10 * NS)) + 1)
+    t = np.linspace(start_ns, end_ns, n).round().astype(np.int64)
+    _, zd = astro.observed(target, t, res.site, eop, res.atmosphere)
+    if zd.max() <= limit:
+        return
+    k = int(np.argmax(zd > limit))
+    day = start_ns - start_ns % (86400 * NS)
+    windows = astro.windows_within(target, day, day + 86400 * NS, res.site, eop,
+                                   res.atmosphere, limit)
+    if windows:
+        when = ", ".join(f"{_utc(a)[11:19]} to {_utc(b)[11:19]}" for a, b in windows)
+        hint = f"that day ({_utc(day)[:10]}) it is within the limit from {when} UTC"
+    else:
+        hint = f"it never comes within the limit on {_utc(day)[:10]}"
+    raise InfeasibleError(
+        f"observation {obs.name!r}: the target is at zenith angle "
+        f"{math.degrees(zd[k]):.2f} deg at {_utc(int(t[k]))}, beyond the "
+        f"{math.degrees(limit):g} deg limit; {hint}",
+        observation=obs.name, mechanism="feed", quantity="zenith_angle",
+        value=float(zd[k]), limit=limit)
+
+
+def _plan_drift(ctx: _Ctx, start_ns: int) -> ObservationPlan:
+    """A drift: the feed holds still where the target will be at mid-drift (or at the given
+    az, za) while the sky drifts through; no start or termination is needed."""
+    obs, res, cfg = ctx.obs, ctx.res, ctx.cfg
+    dur_ns = round(obs.duration_s * NS)
+    mid = start_ns + dur_ns // 2
+    if obs.position is not None:
+        s = np.asarray(astro.direction(*obs.position), dtype=float).reshape(3)
+    else:
+        s = _atco13_dirs(obs.target.ra, obs.target.dec, np.array([mid]), res.site, ctx.eop,
+                         res.atmosphere, obs.target)[0]
+    za = math.atan2(math.hypot(s[0], s[1]), s[2])
+    if za > cfg.max_zenith_angle:
+        raise InfeasibleError(f"observation {obs.name!r}: the drift position is at zenith angle "
+                              f"{math.degrees(za):.2f} deg, beyond the "
+                              f"{math.degrees(cfg.max_zenith_angle):g} deg limit",
+                              observation=obs.name, mechanism="feed", quantity="zenith_angle",
+                              value=za, limit=cfg.max_zenith_angle)
+    p = -ctx.r * s
+    az, zd = astro.az_zd(s)
+    site, eop, atm = res.site, ctx.eop, res.atmosphere
+    m = ctx.angle
+    if obs.rotation is not None:
+        ra, dec = astro.observed_to_icrs(az, zd, np.array([mid]), site, eop, atm)
+        ra, dec = float(np.ravel(ra)[0]), float(np.ravel(dec)[0])
+        line = SkyLine(ra, dec, mid)
+        path = fit_sky(line, mid - 5 * NS, mid + 5 * NS, site, eop, atm, True)
+        north, east = position_angle_frame(path, np.array([mid]))
+        pose = chain.inverse(p[None], cfg.geometry,
+                             None if ctx.rule is None else ctx.rule.cabin_rotation(p[None]))
+        raw = multibeam_angle(pose.cabin_rotation @ pose.ab_rotation, north, east, obs.rotation)
+        m = float(nearest_equivalent(raw, ctx.angle, cfg.multibeam.range)[0])
+
+    def feed(t_ns):
+        n = np.asarray(t_ns).size
+        z = np.zeros((n, 3))
+        return FeedState(np.tile(p, (n, 1)), z, z, z)
+
+    def sky(t_ns, az=az, zd=zd):
+        t = np.asarray(t_ns, dtype=np.int64)
+        ra, dec = astro.observed_to_icrs(np.full(t.size, float(az)), np.full(t.size, float(zd)),
+                                         t, site, eop, atm)
+        return np.asarray(ra, dtype=float).ravel(), np.asarray(dec, dtype=float).ravel()
+
+    seg = Segment(kind="observe", observation=obs.name, start_ns=start_ns,
+                  end_ns=start_ns + dur_ns, feed=feed, multibeam=angle_eval(None, m, start_ns),
+                  sky=sky, limits="observe")
+    check_observation(seg.feed, seg.start_ns, seg.end_ns, cfg, obs.name, ctx.rule)
+    return ObservationPlan([seg], start_ns, p, m, seg.end_ns, p, m, {})

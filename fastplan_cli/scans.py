@@ -1,0 +1,376 @@
+"""Observing paths on the sky and the transitions between them (Yao et al. 2020, Section 3.3).
+
+- Rows of on-the-fly maps: RA rows along lines of constant Dec (small circles), Dec rows along
+  lines of constant RA, fixed on the sky while the Earth turns; speed, length and spacing are
+  true angles on the sky.
+- Observed paths of any ICRS trajectory: ERFA's full transform (``atco13``) at Chebyshev nodes
+  only, fitted with derivatives (paths.py), so every sample's feed state is exact to ~1e-15.
+- Transitions between two moving states (end of one row, start of the next, which moves with the
+  sky while the feed transitions): planned in the gnomonic plane tangent to the focal sphere as
+  two jerk-limited axes sharing the acceleration and jerk budgets so that the vector magnitudes
+  stay within the limits, as short as those limits allow.
+- Multibeam rotation: the angle about the feed's z axis that puts the 19-beam pattern's
+  reference axis at the requested position angle on the sky, in the feed's own frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import erfa
+import numpy as np
+
+from . import astrometry as astro
+from . import motion
+from .errors import InfeasibleError, MotionError
+from .kinematics.rates import taylor_derivatives
+from .paths import ChebyshevPath
+from .timeline import NS, FeedState
+
+EPS_SKY = 1e-5          # rad: step for the celestial north/east directions
+WL_UM_RADIO = 1e6       # used only if no atmosphere (ERFA ignores wl then)
+
+
+# --------------------------------------------------------------------------------------------
+# ICRS trajectories of the beam centre
+
+
+@dataclass(frozen=True)
+class SkyLine:
+    """The beam centre's ICRS position as a function of time: from (ra0, dec0) at ``t0_ns``
+    moving at ``ra_rate`` or ``dec_rate`` (rad/s of the coordinate itself). Both zero: fixed.
+    ``target`` carries the space motion of a fixed source (None for map rows)."""
+
+    ra0: float
+    dec0: float
+    t0_ns: int
+    ra_rate: float = 0.0
+    dec_rate: float = 0.0
+    target: object = None
+
+    def radec(self, t_ns) -> tuple[np.ndarray, np.ndarray]:
+        dt = (np.asarray(t_ns, dtype=np.int64) - self.t0_ns) / NS
+        return (np.mod(self.ra0 + self.ra_rate * dt, 2 * math.pi), self.dec0 + self.dec_rate * dt)
+
+
+def offset(ra: float, dec: float, east: float, north: float) -> tuple[float, float]:
+    """The point at true angular offsets ``east``, ``north`` (rad) from (ra, dec), along the
+    great circles of the tangent plane (gnomonic inverse)."""
+    x, y = math.tan(east), math.tan(north)
+    # tangent-plane (standard coordinates) to spherical
+    d = math.cos(dec) - y * math.sin(dec)
+    ra2 = ra + math.atan2(x, d)
+    dec2 = math.atan2(math.sin(dec) + y * math.cos(dec), math.hypot(x, d))
+    return ra2 % (2 * math.pi), dec2
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of a map: its ICRS start point, rates, duration and index."""
+
+    index: int
+    ra0: float
+    dec0: float
+    ra_rate: float
+    dec_rate: float
+    duration_s: float
+
+    def line(self, t0_ns: int) -> SkyLine:
+        return SkyLine(self.ra0, self.dec0, t0_ns, self.ra_rate, self.dec_rate)
+
+    def end_radec(self) -> tuple[float, float]:
+        return (self.ra0 + self.ra_rate * self.duration_s,
+                self.dec0 + self.dec_rate * self.duration_s)
+
+
+def map_rows(ra_c: float, dec_c: float, scan, direction: str | None = None) -> list[Row]:
+    """The rows of a map centred on (ra_c, dec_c), in observing order: the first at the lowest
+    Dec (RA rows) or lowest RA (Dec rows), scanned towards increasing RA or Dec; zigzag reverses
+    every other row, raster scans every row the same way (the fly-back is a transition).
+    RA rows: constant Dec, ``speed``/``length`` true angles (dRA cos dec); spacing a Dec step.
+    Dec rows: constant RA, spacing dRA cos(dec_c) at the map centre."""
+    direction = direction or scan.direction
+    rows = []
+    n = scan.rows
+    for k in range(n):
+        off = (k - (n - 1) / 2) * scan.spacing
+        sign = -1.0 if (scan.pattern == "zigzag" and k % 2 == 1) else 1.0
+        if direction == "ra":
+            dec = dec_c + off
+            if abs(dec) >= math.pi / 2 - 1e-6:
+                raise InfeasibleError("a map row would pass through a celestial pole")
+            half = 0.5 * scan.length / math.cos(dec)
+            rate = sign * scan.speed / math.cos(dec)
+            ra0 = ra_c - sign * half
+            rows.append(Row(k, ra0 % (2 * math.pi), dec, rate, 0.0, scan.row_duration_s))
+        else:
+            ra = ra_c + off / math.cos(dec_c)
+            dec0 = dec_c - sign * 0.5 * scan.length
+            rows.append(Row(k, ra % (2 * math.pi), dec0, 0.0, sign * scan.speed,
+                            scan.row_duration_s))
+    return rows
+
+
+# --------------------------------------------------------------------------------------------
+# Observed paths
+
+
+def _atco13_dirs(ra, dec, t_ns, site, eop, atm, target=None) -> np.ndarray:
+    """Observed pointing unit vectors (N, 3) with ERFA's full per-sample transform."""
+    jd1, jd2 = astro.utc_jd(np.asarray(t_ns, dtype=np.int64))
+    pr = pd = px = rv = 0.0
+    if target is not None:
+        # A fixed source: its catalogue place with space motion, propagated to J2000 (ERFA's
+        # epoch); ``ra``, ``dec`` are then that source's.
+        ra, dec, pr, pd, px, rv = astro_target(target).at_j2000()
+    if atm is None:
+        phpa, tc, rh, wl = 0.0, 0.0, 0.0, WL_UM_RADIO
+    else:
+        phpa, tc, rh, wl = atm.pressure_hpa, atm.temperature_c, atm.humidity, atm.wavelength_um
+    aob, zob, *_ = erfa.atco13(ra, dec, pr, pd, px, rv, jd1, jd2, eop.dut1_s, site.longitude,
+                               site.latitude, site.height, eop.xp_rad, eop.yp_rad, phpa, tc,
+                               rh, wl)
+    return np.stack([np.sin(zob) * np.sin(aob), np.sin(zob) * np.cos(aob), np.cos(zob)], 1)
+
+
+def astro_target(t) -> astro.Target:
+    """The request's target as astrometry's Target (mu_alpha* converted to dRA/dt)."""
+    if not (t.pm_ra_cosdec or t.pm_dec or t.parallax or t.radial_velocity or t.epoch != 2000.0):
+        return astro.Target(t.ra, t.dec)
+    return astro.Target.from_pm_ra_cosdec(t.ra, t.dec, t.pm_ra_cosdec, t.pm_dec,
+                                          math.degrees(t.parallax) * 3600.0,
+                                          t.radial_velocity / 1e3, t.epoch)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def fit_sky(line: SkyLine, t0_ns: int, t1_ns: int, site, eop, atm, frame: bool = False,
+            ) -> ChebyshevPath:
+    """Chebyshev fit of the observed direction of ``line`` over [t0_ns, t1_ns]; with
+    ``frame`` also the observed directions of celestial north and east at the beam centre
+    (components 3-5 and 6-8), for position angles on the sky."""
+
+    def f(t_ns):
+        ra, dec = line.radec(t_ns)
+        s = _atco13_dirs(ra, dec, t_ns, site, eop, atm, line.target)
+        if not frame:
+            return s.T
+        sn = _atco13_dirs(ra, dec + EPS_SKY, t_ns, site, eop, atm)
+        se = _atco13_dirs(ra + EPS_SKY / np.cos(dec), dec, t_ns, site, eop, atm)
+        s0 = _atco13_dirs(ra, dec, t_ns, site, eop, atm)
+        n = sn - s0
+        n = _unit(n - np.sum(n * s, 1)[:, None] * s)
+        e = se - s0
+        e = e - np.sum(e * s, 1)[:, None] * s - np.sum(e * n, 1)[:, None] * n
+        return np.concatenate([s, n, _unit(e)], axis=1).T
+
+    return ChebyshevPath.fit(f, t0_ns, t1_ns)
+
+
+def position_angle_frame(path: ChebyshevPath, t_ns) -> tuple[np.ndarray, np.ndarray]:
+    """Celestial north and east unit vectors (N, 3) at the beam centre (site frame)."""
+    v = path.evaluate(t_ns)[0]
+    return _unit(v[:, 3:6]), _unit(v[:, 6:9])
+
+
+# --------------------------------------------------------------------------------------------
+# Multibeam rotation
+
+
+def multibeam_angle(R_feed: np.ndarray, north: np.ndarray, east: np.ndarray,
+                    position_angle: float) -> np.ndarray:
+    """Angle (rad) about the feed's z axis that puts the 19-beam pattern's reference axis at
+    ``position_angle`` on the sky (north through east).
+
+    Convention (docs/design.md): the pattern's reference axis is the receiver's +x axis,
+    ``R_feed Rz(angle) e_x``. A horn displaced by ``d`` in the focal plane looks at ``s - d/r``,
+    so the reference axis appears on the sky along ``-R_feed Rz(angle) e_x``; its position angle
+    is measured from celestial north through east in the tangent plane at the beam centre.
+    """
+    want = -(math.cos(position_angle) * north + math.sin(position_angle) * east)
+    f1, f2 = R_feed[:, :, 0], R_feed[:, :, 1]
+    return np.arctan2(np.sum(want * f2, 1), np.sum(want * f1, 1))
+
+
+def sky_position_angle(R_feed: np.ndarray, angle: np.ndarray, north, east) -> np.ndarray:
+    """Inverse of :func:`multibeam_angle`: the position angle (rad) the pattern has on the
+    sky for mechanism angles ``angle``."""
+    ref = -(np.cos(angle)[:, None] * R_feed[:, :, 0] + np.sin(angle)[:, None] * R_feed[:, :, 1])
+    return np.arctan2(np.sum(ref * east, 1), np.sum(ref * north, 1))
+
+
+def nearest_equivalent(angle: np.ndarray, current: float, limit: float,
+                       period: float = math.radians(60.0)) -> np.ndarray:
+    """Shift a continuous angle history by a whole number of pattern periods (the 19-beam
+    pattern repeats every 60 deg) so that it stays within +-limit with the least motion from
+    ``current``; raises InfeasibleError if no shift fits."""
+    a = np.unwrap(angle, period=2 * math.pi)
+    best = None
+    for k in range(-12, 13):
+        b = a + k * period
+        if np.max(np.abs(b)) <= limit:
+            cost = abs(b[0] - current)
+            if best is None or cost < best[0]:
+                best = (cost, b)
+    if best is None:
+        raise InfeasibleError(f"the multibeam angle sweeps {math.degrees(np.ptp(a)):.2f} deg, "
+                              f"and no equivalent (modulo 60 deg) stays within +-"
+                              f"{math.degrees(limit):g} deg")
+    return best[1]
+
+
+# --------------------------------------------------------------------------------------------
+# Transitions between moving states
+
+
+@dataclass(frozen=True)
+class Plane:
+    """Gnomonic plane tangent to the sphere of radius r at the unit vector c."""
+
+    c: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    r: float
+
+    @classmethod
+    def through(cls, a: np.ndarray, b: np.ndarray, r: float) -> "Plane":
+        c = _unit(a + b)
+        d = b - a
+        d = d - (d @ c) * c
+        if np.linalg.norm(d) < 1e-12:
+            d = np.cross(c, [0.0, 0.0, 1.0]) if abs(c[2]) < 0.9 else np.cross(c, [1.0, 0, 0])
+        e2 = _unit(d)
+        return cls(c, np.cross(e2, c), e2, r)
+
+    def project(self, p: np.ndarray) -> np.ndarray:
+        pc = p @ self.c
+        return self.r * np.stack([p @ self.e1 / pc, p @ self.e2 / pc], axis=1)
+
+    def lift(self, q: np.ndarray) -> np.ndarray:
+        v = self.c[None] + (q[:, :1] * self.e1[None] + q[:, 1:2] * self.e2[None]) / self.r
+        return self.r * _unit(v)
+
+
+def _states2d(plane: Plane, fs: FeedState, i: int = 0):
+    q0, q1, q2, _ = taylor_derivatives(plane.project, fs.p[i:i + 1], fs.v[i:i + 1],
+                                       fs.a[i:i + 1], fs.j[i:i + 1], 1.0)
+    return [motion.State(float(q0[0, k]), float(q1[0, k]), float(q2[0, k])) for k in (0, 1)]
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Two synchronised axes in a gnomonic plane: the feed's exact state at any time."""
+
+    plane: Plane
+    x: motion.Profile
+    y: motion.Profile
+    beta: float = math.pi / 4     # split of the budgets (x: sin beta, y: cos beta)
+
+    @property
+    def duration_s(self) -> float:
+        return self.x.duration
+
+    def state(self, u: np.ndarray) -> FeedState:
+        u = np.clip(np.asarray(u, dtype=float), 0.0, self.duration_s)
+        sx, sy = self.x.at(u), self.y.at(u)
+        q = np.stack([sx.p, sy.p], 1)
+        p, v, a, j = taylor_derivatives(self.plane.lift, q, np.stack([sx.v, sy.v], 1),
+                                        np.stack([sx.a, sy.a], 1), np.stack([sx.j, sy.j], 1),
+                                        1.0)
+        return FeedState(p, v, a, j)
+
+
+def _split_limits(lim, beta: float, shrink: float):
+    vc = lim.speed / math.sqrt(2.0)
+    return (motion.Limits(vc, shrink * lim.acceleration * math.sin(beta),
+                          shrink * lim.jerk * math.sin(beta)),
+            motion.Limits(vc, shrink * lim.acceleration * math.cos(beta),
+                          shrink * lim.jerk * math.cos(beta)))
+
+
+def _sync_time(xa, xb, ya, yb, lx, ly) -> float:
+    try:
+        bx = motion.reachable_durations(xa, xb, lx, axis="x")
+        by = motion.reachable_durations(ya, yb, ly, axis="y")
+    except MotionError:
+        return math.inf
+    return motion.common_duration([bx, by], ["x", "y"])[0]
+
+
+def _best_split(xa, xb, ya, yb, lim, shrink: float) -> tuple[float, float]:
+    """Split of the acceleration and jerk budgets between the axes (angle beta: x gets
+    sin beta, y cos beta, so the vector magnitudes stay within the limits) that gives the
+    shortest synchronised duration; returns (duration, beta)."""
+    lo, hi = 1e-3, math.pi / 2 - 1e-3
+    r = (math.sqrt(5) - 1) / 2
+
+    def cost(b):
+        return _sync_time(xa, xb, ya, yb, *_split_limits(lim, b, shrink))
+
+    a, b = lo, hi
+    x1, x2 = b - r * (b - a), a + r * (b - a)
+    f1, f2 = cost(x1), cost(x2)
+    for _ in range(24):
+        if f1 <= f2:
+            b, x2, f2 = x2, x1, f1
+            x1 = b - r * (b - a)
+            f1 = cost(x1)
+        else:
+            a, x1, f1 = x1, x2, f2
+            x2 = a + r * (b - a)
+            f2 = cost(x2)
+    return min((f1, x1), (f2, x2))
+
+
+SHRINK = 0.995   # budget kept back for the gnomonic mapping's own small accelerations
+
+
+def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim, r: float,
+                    what: str, guess_s: float) -> tuple[Transition, float]:
+    """Shortest transition from the feed state ``start`` (arrays of length 1) to the moving
+    target ``target(T)`` (the state the next piece has T seconds later) under the feed limits
+    ``lim`` (vector magnitudes). Returns the transition and its duration (s)."""
+    T = guess_s
+    for _ in range(30):
+        end = target(T)
+        plane = Plane.through(start.p[0], end.p[0], r)
+        (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
+        T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK)
+        if not math.isfinite(T_new):
+            raise InfeasibleError(f"the {what} cannot be planned within the feed limits")
+        if abs(T_new - T) < 1e-6 * (1 + T):
+            T = T_new
+            break
+        T = T_new
+    return build_transition(start, target(T), lim, r, T, beta), T
+
+
+def build_transition(start: FeedState, end: FeedState, lim, r: float, T: float,
+                     beta: float | None = None) -> Transition:
+    """The transition of exactly ``T`` s between two feed states (arrays of length 1)."""
+    plane = Plane.through(start.p[0], end.p[0], r)
+    (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
+    if beta is None:
+        beta = _best_split(xa, xb, ya, yb, lim, SHRINK)[1]
+    lx, ly = _split_limits(lim, beta, SHRINK)
+    bx = motion.reachable_durations(xa, xb, lx, axis="x")
+    by = motion.reachable_durations(ya, yb, ly, axis="y")
+    if not (bx.reachable(T, tol=0.0) and by.reachable(T, tol=0.0)):
+        # Rounding (ns) or a re-fitted end state moved the duration just off the reachable
+        # set: take the next reachable duration.
+        T = motion.common_duration([bx, by], ["x", "y"], T)[0]
+    px = motion.fixed_duration(xa, xb, lx, T, axis="x").profile
+    py = motion.fixed_duration(ya, yb, ly, T, axis="y").profile
+    return Transition(plane, px, py, beta)
+
+
+def floor_duration(distance: float, lim) -> float:
+    """Rest-to-rest time over ``distance`` (m) under the same acceleration and jerk limits
+    (and speed), the floor the issue compares transitions against."""
+    return motion.min_time(motion.State(0.0), motion.State(distance),
+                           motion.Limits(lim.speed, lim.acceleration, lim.jerk),
+                           axis="floor").profile.duration
