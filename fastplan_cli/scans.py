@@ -301,11 +301,12 @@ def _sync_time(xa, xb, ya, yb, lx, ly) -> float:
     return motion.common_duration([bx, by], ["x", "y"])[0]
 
 
-def _best_split(xa, xb, ya, yb, lim, shrink: float) -> tuple[float, float]:
+def _best_split(xa, xb, ya, yb, lim, shrink: float, lo: float = 1e-3,
+                hi: float = math.pi / 2 - 1e-3, iterations: int = 14) -> tuple[float, float]:
     """Split of the acceleration and jerk budgets between the axes (angle beta: x gets
     sin beta, y cos beta, so the vector magnitudes stay within the limits) that gives the
-    shortest synchronised duration; returns (duration, beta)."""
-    lo, hi = 1e-3, math.pi / 2 - 1e-3
+    shortest synchronised duration (golden-section search on beta in [lo, hi]); returns
+    (duration, beta)."""
     r = (math.sqrt(5) - 1) / 2
 
     def cost(b):
@@ -314,7 +315,7 @@ def _best_split(xa, xb, ya, yb, lim, shrink: float) -> tuple[float, float]:
     a, b = lo, hi
     x1, x2 = b - r * (b - a), a + r * (b - a)
     f1, f2 = cost(x1), cost(x2)
-    for _ in range(24):
+    for _ in range(iterations):
         if f1 <= f2:
             b, x2, f2 = x2, x1, f1
             x1 = b - r * (b - a)
@@ -334,12 +335,19 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
     """Shortest transition from the feed state ``start`` (arrays of length 1) to the moving
     target ``target(T)`` (the state the next piece has T seconds later) under the feed limits
     ``lim`` (vector magnitudes). Returns the transition and its duration (s)."""
-    T = guess_s
-    for _ in range(30):
+    T, beta = guess_s, None
+    for it in range(30):
         end = target(T)
         plane = Plane.through(start.p[0], end.p[0], r)
         (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
-        T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK)
+        if beta is None:
+            T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK)
+        elif it < 3:
+            # The target moves little with T: refine the split near the last one.
+            T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK, max(1e-3, beta - 0.05),
+                                      min(math.pi / 2 - 1e-3, beta + 0.05), iterations=6)
+        else:
+            T_new = _sync_time(xa, xb, ya, yb, *_split_limits(lim, beta, SHRINK))
         if not math.isfinite(T_new):
             raise InfeasibleError(f"the {what} cannot be planned within the feed limits")
         if abs(T_new - T) < 1e-6 * (1 + T):
