@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rotations import rot_x, rot_y, rot_z, rotation_from_vector, tilt_torsion_matrix
+from .rotations import rot_z, tilt_torsion_matrix
 
 
 @dataclass(frozen=True)
@@ -67,13 +67,37 @@ def cabin_rotation_fraction(axis: np.ndarray, k: float) -> np.ndarray:
     ``k (z x s) theta / sin theta``, which is smooth through the zenith where the tilt azimuth
     is undefined (so its derivatives can be taken there too).
     """
-    s = axis
-    zxs = np.stack([-s[..., 1], s[..., 0], np.zeros_like(s[..., 0])], axis=-1)
-    sin_t = np.linalg.norm(zxs, axis=-1)
+    s = np.asarray(axis, dtype=float)
+    zx, zy = -s[..., 1], s[..., 0]                        # z x s, horizontal
+    sin_t = np.sqrt(zx * zx + zy * zy)
     theta = np.arctan2(sin_t, s[..., 2])
     small = sin_t < 1e-6
-    ratio = np.where(small, 1.0 + theta**2 / 6.0, theta / np.where(small, 1.0, sin_t))
-    return rotation_from_vector(k * ratio[..., None] * zxs)
+    ratio = k * np.where(small, 1.0 + theta**2 / 6.0, theta / np.where(small, 1.0, sin_t))
+    return _rotation_horizontal(ratio * zx, ratio * zy)
+
+
+def _rotation_horizontal(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Rodrigues ``I + a K + b K^2`` (rotations.rotation_from_vector) for the horizontal
+    rotation vectors ``(x, y, 0)``, written out entry by entry: the same numbers without the
+    (N, 3, 3) products, which cost most of the inverse kinematics."""
+    th = np.sqrt(x * x + y * y)
+    small = th < 1e-8
+    safe = np.where(small, 1.0, th)
+    a = np.where(small, 1.0 - th**2 / 6.0, np.sin(th) / safe)
+    b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(th)) / safe**2)
+    R = np.empty(x.shape + (3, 3))
+    bxy = b * (x * y)
+    ax, ay = a * x, a * y
+    R[..., 0, 0] = 1.0 - b * (y * y)
+    R[..., 0, 1] = bxy
+    R[..., 0, 2] = ay
+    R[..., 1, 0] = bxy
+    R[..., 1, 1] = 1.0 - b * (x * x)
+    R[..., 1, 2] = -ax
+    R[..., 2, 0] = -ay
+    R[..., 2, 1] = ax
+    R[..., 2, 2] = 1.0 - b * (y * y + x * x)
+    return R
 
 
 def ab_angles(cabin_rotation: np.ndarray, axis: np.ndarray, alpha: float):
@@ -82,11 +106,13 @@ def ab_angles(cabin_rotation: np.ndarray, axis: np.ndarray, alpha: float):
     The boresight of ``R_AB`` is ``Rz(alpha) (cos tB sin tA, -sin tB, cos tA cos tB)``; we solve
     on the direction rotated into the A-B frame with atan2 (NOTES.md: Eq. 8 has a sign slip).
     """
-    d = np.einsum("nji,nj->ni", cabin_rotation, axis)   # R_C^T s
+    R, s = cabin_rotation, axis
+    d0, d1, d2 = (R[..., 0, i] * s[..., 0] + R[..., 1, i] * s[..., 1] + R[..., 2, i] * s[..., 2]
+                  for i in range(3))                      # R_C^T s
     ca, sa = np.cos(alpha), np.sin(alpha)
-    dx = ca * d[..., 0] + sa * d[..., 1]                 # Rz(-alpha) d
-    dy = -sa * d[..., 0] + ca * d[..., 1]
-    dz = d[..., 2]
+    dx = ca * d0 + sa * d1                                # Rz(-alpha) d
+    dy = -sa * d0 + ca * d1
+    dz = d2
     theta_b = np.arctan2(-dy, np.hypot(dx, dz))
     theta_a = np.arctan2(dx, dz)
     return theta_a, theta_b
@@ -95,8 +121,62 @@ def ab_angles(cabin_rotation: np.ndarray, axis: np.ndarray, alpha: float):
 def ab_rotation(theta_a, theta_b, alpha: float) -> np.ndarray:
     """``R_AB = Rz(alpha) Ry(theta_a) Rx(theta_b) Rz(-alpha)`` (Eq. 5 corrected)."""
     theta_a = np.asarray(theta_a, dtype=float)
-    al = np.full_like(theta_a, alpha)
-    return rot_z(al) @ rot_y(theta_a) @ rot_x(theta_b) @ rot_z(-al)
+    theta_b = np.broadcast_to(np.asarray(theta_b, dtype=float), theta_a.shape)
+    ca, sa, cb, sb = np.cos(theta_a), np.sin(theta_a), np.cos(theta_b), np.sin(theta_b)
+    # Ry(theta_a) Rx(theta_b), then the constant sandwich Rz(alpha) . Rz(-alpha) applied to
+    # its columns and rows entry by entry: no (N, 3, 3) products, and no BLAS call (whose
+    # threads cost more than the arithmetic on a busy machine).
+    M = np.empty(theta_a.shape + (3, 3))
+    M[..., 0, 0], M[..., 0, 1], M[..., 0, 2] = ca, sa * sb, sa * cb
+    M[..., 1, 0], M[..., 1, 1], M[..., 1, 2] = 0.0, cb, -sb
+    M[..., 2, 0], M[..., 2, 1], M[..., 2, 2] = -sa, ca * sb, ca * cb
+    c, s = np.cos(alpha), np.sin(alpha)
+    B = np.empty_like(M)                      # M Rz(-alpha)
+    B[..., 0] = c * M[..., 0] - s * M[..., 1]
+    B[..., 1] = s * M[..., 0] + c * M[..., 1]
+    B[..., 2] = M[..., 2]
+    R = np.empty_like(M)                      # Rz(alpha) B
+    R[..., 0, :] = c * B[..., 0, :] - s * B[..., 1, :]
+    R[..., 1, :] = s * B[..., 0, :] + c * B[..., 1, :]
+    R[..., 2, :] = B[..., 2, :]
+    return R
+
+
+def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R @ v`` for (N, 3, 3) ``R`` and (N, 3) or (3,) ``v``, entry by entry."""
+    v = np.asarray(v, dtype=float)
+    return R[..., 0] * v[..., 0, None] + R[..., 1] * v[..., 1, None] + R[..., 2] * v[..., 2, None]
+
+
+def _chords(center: np.ndarray, Rc: np.ndarray, geometry: Geometry):
+    """Cabin anchors in the site frame (N, K, 3) and the chords to the towers (N, K), m."""
+    A = geometry.anchors
+    anchors = (center[:, None, :] + Rc[:, None, :, 0] * A[None, :, 0, None]
+               + Rc[:, None, :, 1] * A[None, :, 1, None] + Rc[:, None, :, 2] * A[None, :, 2, None])
+    d = geometry.towers[None, :, :] - anchors
+    return anchors, np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2)
+
+
+def _solve(p: np.ndarray, geometry: Geometry, cabin_rotation: np.ndarray | None):
+    p = np.atleast_2d(np.asarray(p, dtype=float))
+    s = feed_axis(p)
+    Rc = cabin_rotation if cabin_rotation is not None else cabin_rotation_fraction(
+        s, geometry.cabin_fraction)
+    ta, tb = ab_angles(Rc, s, geometry.ab_alpha)
+    Rab = ab_rotation(ta, tb, geometry.ab_alpha)
+    control = p - _apply(Rc, _apply(Rab, geometry.feed_offset))
+    center = control - _apply(Rc, geometry.ab_offset)
+    anchors, chords = _chords(center, Rc, geometry)
+    return p, s, Rc, ta, tb, Rab, control, center, anchors, chords
+
+
+def stencil_values(p: np.ndarray, geometry: Geometry,
+                   cabin_rotation: np.ndarray | None = None) -> np.ndarray:
+    """The quantities whose time derivatives the mechanisms need, for feed positions ``p``
+    (N, 3): (N, 17) = six chords (m), ``theta_a``, ``theta_b`` (rad) and ``R_C`` row by row,
+    the same numbers as :func:`inverse` gives."""
+    _, _, Rc, ta, tb, _, _, _, _, chords = _solve(p, geometry, cabin_rotation)
+    return np.concatenate([chords, ta[:, None], tb[:, None], Rc.reshape(-1, 9)], axis=1)
 
 
 def inverse(p: np.ndarray, geometry: Geometry, cabin_rotation: np.ndarray | None = None) -> Pose:
@@ -105,17 +185,8 @@ def inverse(p: np.ndarray, geometry: Geometry, cabin_rotation: np.ndarray | None
     ``cabin_rotation`` overrides the pose-distribution rule (e.g. a tension-optimal rule);
     by default the 'fraction' rule of the geometry applies.
     """
-    p = np.atleast_2d(np.asarray(p, dtype=float))
-    s = feed_axis(p)
-    Rc = cabin_rotation if cabin_rotation is not None else cabin_rotation_fraction(
-        s, geometry.cabin_fraction)
-    ta, tb = ab_angles(Rc, s, geometry.ab_alpha)
-    Rab = ab_rotation(ta, tb, geometry.ab_alpha)
-    Rf = Rc @ Rab
-    control = p - Rf @ geometry.feed_offset
-    center = control - Rc @ geometry.ab_offset
-    anchors = center[:, None, :] + np.einsum("nij,kj->nki", Rc, geometry.anchors)
-    chords = np.linalg.norm(geometry.towers[None, :, :] - anchors, axis=-1)
+    p, s, Rc, ta, tb, Rab, control, center, anchors, chords = _solve(p, geometry,
+                                                                     cabin_rotation)
     r13, r23, r33 = Rc[:, 0, 2], Rc[:, 1, 2], Rc[:, 2, 2]
     st = np.hypot(r13, r23)
     return Pose(

@@ -7,14 +7,15 @@ limits while they choose segment durations.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from . import chain
-from .rates import taylor_derivatives
+from .rates import stencil_derivatives, stencil_points
 
 STENCIL_S = 1.0   # step of the Taylor stencil (rates.py), s
+BLOCK = 4096      # samples per pass: the seven stencil points' temporaries stay small
 
 
 @dataclass(frozen=True)
@@ -34,17 +35,33 @@ def mechanism_states(p, v, a, j, geometry: chain.Geometry, rule=None) -> Mechani
     """Inverse kinematics at feed positions ``p`` (N, 3) with exact rates from the feed's
     velocity, acceleration and jerk. ``rule``: an object with ``cabin_rotation(p)`` (the pose
     distribution); None for the geometry's fraction rule."""
-
-    def rotation(q):
-        return None if rule is None else rule.cabin_rotation(q)
-
-    def g(q: np.ndarray) -> np.ndarray:
-        pose = chain.inverse(q, geometry, rotation(q))
-        return np.concatenate([pose.cable_lengths, pose.theta_a[:, None], pose.theta_b[:, None],
-                               pose.cabin_rotation.reshape(-1, 9)], axis=1)
-
-    pose = chain.inverse(p, geometry, rotation(p))
-    _, c1, c2, c3 = taylor_derivatives(g, p, v, a, j, STENCIL_S)
+    p = np.asarray(p, dtype=float)
+    n = p.shape[0]
+    if n > BLOCK:
+        parts = [mechanism_states(p[k:k + BLOCK], v[k:k + BLOCK], a[k:k + BLOCK],
+                                  j[k:k + BLOCK], geometry, rule) for k in range(0, n, BLOCK)]
+        pose = chain.Pose(**{f.name: np.concatenate([getattr(m.pose, f.name) for m in parts])
+                             for f in fields(chain.Pose)})
+        return MechanismStates(pose, np.concatenate([m.cable for m in parts], axis=1),
+                               np.concatenate([m.ab for m in parts], axis=1),
+                               np.concatenate([m.cabin_omega for m in parts]))
+    q = stencil_points(p, v, a, j, STENCIL_S).reshape(-1, 3)
+    # One inverse kinematics over all seven stencil points; the middle one is p itself, so its
+    # slice is the pose at the samples.
+    full = chain._solve(q, geometry, None if rule is None else rule.cabin_rotation(q))
+    _, _, Rc_all, ta_all, tb_all, _, _, _, _, chords_all = full
+    mid = slice(3 * n, 4 * n)
+    _, s, Rc, ta, tb, Rab, control, center, anchors, chords = (x[mid] for x in full)
+    r13, r23, r33 = Rc[:, 0, 2], Rc[:, 1, 2], Rc[:, 2, 2]
+    st = np.hypot(r13, r23)
+    pose = chain.Pose(
+        feed=p, axis=s, cabin_rotation=Rc, ab_rotation=Rab,
+        cabin_tilt_azimuth=np.where(st > 0.0, np.arctan2(r23, r13), 0.0),
+        cabin_tilt=np.arctan2(st, r33), theta_a=ta, theta_b=tb, control_point=control,
+        cabin_center=center, anchor_points=anchors, cable_lengths=chords)
+    vals = np.concatenate([chords_all, ta_all[:, None], tb_all[:, None], Rc_all.reshape(-1, 9)],
+                          axis=1).reshape(7, n, 17)
+    _, c1, c2, c3 = stencil_derivatives(vals, STENCIL_S)
     cable = np.stack([pose.cable_lengths, c1[:, :6], c2[:, :6], c3[:, :6]])
     ab = np.stack([np.stack([pose.theta_a, pose.theta_b], 1), c1[:, 6:8], c2[:, 6:8],
                    c3[:, 6:8]])

@@ -23,6 +23,26 @@ _W2 = np.array([1 / 90, -3 / 20, 3 / 2, -49 / 18, 3 / 2, -3 / 20, 1 / 90])
 _W3 = np.array([1 / 8, -1.0, 13 / 8, 0.0, -13 / 8, 1.0, -1 / 8])
 
 
+def stencil_points(p: np.ndarray, v: np.ndarray, a: np.ndarray, j: np.ndarray,
+                   h: float = 1.0) -> np.ndarray:
+    """The (7, N, 3) points ``q(tau)`` of the local cubic Taylor polynomial at ``tau = -3h..3h``
+    (s) for each sample's state ``p, v, a, j`` (N, 3); ``q[3]`` is ``p`` itself."""
+    tau = (_K * h)[:, None, None]
+    return p[None] + tau * v[None] + tau**2 / 2 * a[None] + tau**3 / 6 * j[None]
+
+
+def stencil_derivatives(vals: np.ndarray, h: float = 1.0):
+    """Value and first three time derivatives from the (7, N, ...) values of ``g`` at the
+    :func:`stencil_points`."""
+    # Weighted sums written out (no BLAS call: its threads cost more than the arithmetic here).
+    d1, d2, d3 = vals[4] - vals[2], vals[5] - vals[1], vals[6] - vals[0]
+    s1, s2, s3 = vals[4] + vals[2], vals[5] + vals[1], vals[6] + vals[0]
+    g1 = (_W1[4] * d1 + _W1[5] * d2 + _W1[6] * d3) / h
+    g2 = (_W2[3] * vals[3] + _W2[4] * s1 + _W2[5] * s2 + _W2[6] * s3) / h**2
+    g3 = (_W3[4] * d1 + _W3[5] * d2 + _W3[6] * d3) / h**3
+    return vals[3], g1, g2, g3
+
+
 def taylor_derivatives(g: Callable[[np.ndarray], np.ndarray], p: np.ndarray, v: np.ndarray,
                        a: np.ndarray, j: np.ndarray, h: float = 1.0):
     """Value and first three time derivatives of ``g`` along a trajectory.
@@ -32,11 +52,5 @@ def taylor_derivatives(g: Callable[[np.ndarray], np.ndarray], p: np.ndarray, v: 
     in seconds. Returns ``(g0, g1, g2, g3)``, each of g's shape.
     """
     n = p.shape[0]
-    tau = (_K * h)[:, None, None]
-    q = p[None] + tau * v[None] + tau**2 / 2 * a[None] + tau**3 / 6 * j[None]
-    vals = np.asarray(g(q.reshape(-1, p.shape[1])))
-    vals = vals.reshape((7, n) + vals.shape[1:])
-    g1 = np.tensordot(_W1, vals, axes=(0, 0)) / h
-    g2 = np.tensordot(_W2, vals, axes=(0, 0)) / h**2
-    g3 = np.tensordot(_W3, vals, axes=(0, 0)) / h**3
-    return vals[3], g1, g2, g3
+    vals = np.asarray(g(stencil_points(p, v, a, j, h).reshape(-1, p.shape[1])))
+    return stencil_derivatives(vals.reshape((7, n) + vals.shape[1:]), h)
