@@ -112,6 +112,25 @@ def end_jacobian(H, V, L0, w, EA):
     return l_H, l_V, l_L, l_V, h_V, h_L
 
 
+def end_offsets_jacobian(H, V, L0, w, EA):
+    """:func:`end_offsets` and :func:`end_jacobian` at the same point from one evaluation of the
+    divided differences, for Newton iterations: ``(x, z, jacobian, arc_length)`` with the
+    jacobian as :func:`end_jacobian` returns it and the stretched length as
+    :attr:`Catenary.arc_length` gives it."""
+    H, V, L0 = np.asarray(H, float), np.asarray(V, float), np.asarray(L0, float)
+    a, d = V / H, w * L0 / H
+    Sa, Sb, q, dd_asinh, dd_sqrt, dd_g = _divided_differences(a, d)
+    x = L0 * (H / EA + dd_asinh)
+    z = L0 * ((V + 0.5 * w * L0) / EA + dd_sqrt)
+    b = a + d
+    k = L0 / H
+    SaSb = Sa * Sb
+    l_V = -k * dd_sqrt / SaSb
+    jac = (L0 / EA + k * (dd_asinh - q / SaSb), l_V, H / EA + 1.0 / Sb, l_V,
+           L0 / EA + k * q / SaSb, (V + w * L0) / EA + b / Sb)
+    return x, z, jac, L0 + 0.5 * H * L0 * (dd_g + dd_asinh) / EA
+
+
 @dataclass(frozen=True)
 class Catenary:
     """Elastic catenaries (arrays broadcasting together; SI units, frame in the module doc)."""

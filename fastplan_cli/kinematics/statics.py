@@ -26,9 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InfeasibleError
-from .catenary import Catenary, end_jacobian, end_offsets
+from .catenary import Catenary, end_offsets, end_offsets_jacobian
 
 G_STANDARD = 9.80665  # m/s^2
+# catenary_statics(stride=...) for the samples of a plan: one sample in ten solved from the
+# straight cables (a second apart at 10 Hz), the others warm-started by interpolation, which
+# leaves one Newton step for nearly all of them.
+TRAJECTORY_STRIDE = 10
 
 
 @dataclass(frozen=True)
@@ -138,7 +142,8 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
                      center_of_mass: np.ndarray, mass: float, rope: Rope = Rope(),
                      g: float = G_STANDARD, initial: Catenary | None = None,
                      tol: float = 1e-10, max_iter: int = 30,
-                     max_dip: float | None = 10.0, strict: bool = True) -> CableStatics:
+                     max_dip: float | None = 10.0, strict: bool = True,
+                     stride: int | None = None) -> CableStatics:
     """Cabin equilibrium with six heavy elastic cables, all N samples at once.
 
     ``anchor_points`` (N, 6, 3), ``towers`` (6, 3), ``center_of_mass`` (N, 3) in m; ``mass`` in
@@ -150,7 +155,12 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
 
     ``initial``: a previous solution (e.g. the neighbouring samples of a trajectory) to start
     from; by default each sample starts from the straight-cable tensions, with ``L0`` from the
-    chord, the elastic strain and the parabolic arc excess. Converged when the balance is met to
+    chord, the elastic strain and the parabolic arc excess (so do samples whose ``initial`` is
+    not finite). ``stride``: the samples are consecutive points of a trajectory; every
+    ``stride``-th (and the last) is solved first from the straight cables, and the others start
+    from the linear interpolation of its ``H, V, L0``, which leaves one or two Newton steps
+    instead of five (samples that fail from there are solved again from the straight cables).
+    The solution is the same to the tolerances below. Converged when the balance is met to
     ``tol`` relative to the cabin weight (see :func:`relative_wrench_error`) and every rope's
     ends to 1e-11 of its chord.
 
@@ -167,6 +177,8 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
     r = np.asarray(anchor_points, float)
     com = np.asarray(center_of_mass, float)
     n = r.shape[0]
+    if stride is not None and initial is None and n > 2 * stride:
+        return _along(r, towers, com, mass, rope, g, tol, max_iter, max_dip, strict, stride)
     w = rope.mass_per_length * g
     EA = rope.stiffness
     l, h, e = _cable_spans(r, towers)
@@ -184,20 +196,27 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
                            axis=1)
 
     if initial is None:
-        T = straight_tensions(r, towers, com, mass, g)
-        T = np.where(T > 0.0, T, 0.1 * weight)
-        H, V = T * l / chord, T * h / chord
-        L0 = (chord + w * w * l * l * chord / (24.0 * T * T)) / (1.0 + T / EA)
+        cold = np.ones(n, dtype=bool)
+        H = V = L0 = np.zeros((n, 6))
     else:
         H = np.array(initial.horizontal_force, float)
         V = np.array(initial.vertical_force, float)
         L0 = np.array(initial.unstrained_length, float)
+        cold = ~np.all(np.isfinite(H) & np.isfinite(V) & np.isfinite(L0), axis=-1)
+    if cold.any():
+        rc = r if cold.all() else r[cold]
+        T = straight_tensions(rc, towers, com[cold], mass, g)
+        T = np.where(T > 0.0, T, 0.1 * weight)
+        lc, cc = l[cold], chord[cold]
+        H, V, L0 = H.copy(), V.copy(), L0.copy()
+        H[cold], V[cold] = T * lc / cc, T * h[cold] / cc
+        L0[cold] = (cc + w * w * lc * lc * cc / (24.0 * T * T)) / (1.0 + T / EA)
 
     its = np.zeros(n, dtype=int)
     failed = np.zeros(n, dtype=bool)
     len_tol = 1e-11 * chord
     for it in range(max_iter + 1):
-        x, z = end_offsets(H, V, L0, w, EA)
+        x, z, jac, arc = end_offsets_jacobian(H, V, L0, w, EA)
         rx, rz = x - l, z - h
         r_eq = np.einsum("nij,nj->ni", Bh, H) + np.einsum("nij,nj->ni", Bv, V) - target
         ok_eq = np.all(np.abs(r_eq) <= tol * scale, axis=-1)
@@ -220,7 +239,7 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
                 f"cable statics: the catenary balance did not converge in {max_iter} Newton "
                 f"iterations at {bad.size} sample(s), first at sample {bad[0]}; {why}",
                 mechanism="cables", quantity="catenary equilibrium")
-        lH, lV, lL, hH, hV, hL = end_jacobian(H, V, L0, w, EA)
+        lH, lV, lL, hH, hV, hL = jac
         det = lH * hV - lV * hH
         aH = -(hV * rx - lV * rz) / det
         aV = -(-hH * rx + lH * rz) / det
@@ -239,7 +258,8 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
 
     cat = Catenary(H, V, L0, np.full_like(H, w), np.full_like(H, EA), np.repeat(its[:, None], 6, 1))
     if max_dip is not None:
-        dip = cat.dip
+        # The lowest point lies below the anchor only where a rope leaves the cabin downwards.
+        dip = cat.dip if np.any(V < 0.0) else np.zeros_like(V)
         if not strict:
             failed |= np.any(dip > max_dip, axis=-1)
         elif np.any(dip > max_dip):
@@ -251,17 +271,70 @@ def catenary_statics(anchor_points: np.ndarray, towers: np.ndarray,
                 "straight cables would have to push; change the cabin tilt or the centre of "
                 "mass", mechanism="cables", quantity="rope dip below the cabin anchor",
                 value=float(np.max(dip)), limit=max_dip)
+    # What the Catenary properties give, from the last evaluation (x, z, arc are those of the
+    # final H, V, L0): the span is (x, z), and only the sag needs one more point on the rope.
+    w_safe = w if w > 0.0 else 1.0
+    s_star = np.clip((H * z / x - V) / w_safe, 0.0, L0) if w > 0.0 else np.zeros_like(L0)
+    xs, zs = end_offsets(H, V, s_star, w, EA)
+    derived = dict(cabin_tension=np.hypot(H, V), tower_tension=np.hypot(H, V + w * L0),
+                   arc_length=arc, sag=z / x * xs - zs,
+                   cabin_angle=np.arctan2(z, x) - np.arctan2(V, H))
     if failed.any():
         H, V, L0 = (np.where(failed[:, None], np.nan, x) for x in (H, V, L0))
         cat = Catenary(H, V, L0, cat.weight, cat.stiffness, cat.iterations)
+        derived = {k: np.where(failed[:, None], np.nan, v) for k, v in derived.items()}
     forces = H[..., None] * e + V[..., None] * zhat
     residual = relative_wrench_error(cabin_wrench(r, com, forces, mass, g), r, com, mass, g)
     return CableStatics(
-        cabin_tension=cat.cabin_tension, tower_tension=cat.tower_tension,
-        horizontal_force=H, vertical_force=V, unstrained_length=L0,
-        arc_length=cat.arc_length, chord_length=chord, sag=cat.sag,
-        cabin_angle=cat.cabin_angle, cabin_forces=forces, iterations=its,
-        residual=residual, catenary=cat)
+        horizontal_force=H, vertical_force=V, unstrained_length=L0, chord_length=chord,
+        cabin_forces=forces, iterations=its, residual=residual, catenary=cat, **derived)
+
+
+def _along(r, towers, com, mass, rope, g, tol, max_iter, max_dip, strict, stride):
+    """:func:`catenary_statics` of consecutive trajectory samples, warm-started from a coarse
+    subset (see its ``stride``)."""
+    n = r.shape[0]
+    idx = np.unique(np.append(np.arange(0, n, stride), n - 1))
+    kw = dict(tol=tol, max_iter=max_iter)
+    coarse = catenary_statics(r[idx], towers, com[idx], mass, rope, g, max_dip=None,
+                              strict=False, **kw)
+    k = np.arange(n)
+    j = np.clip(np.searchsorted(idx, k, side="right") - 1, 0, idx.size - 2)
+    u = ((k - idx[j]) / (idx[j + 1] - idx[j]))[:, None]
+
+    def interpolate(x):
+        return x[j] * (1.0 - u) + x[j + 1] * u
+
+    c = coarse.catenary
+    guess = Catenary(interpolate(c.horizontal_force), interpolate(c.vertical_force),
+                     interpolate(c.unstrained_length), c.weight[0], c.stiffness[0], 0)
+    res = catenary_statics(r, towers, com, mass, rope, g, initial=guess, max_dip=max_dip,
+                           strict=False, **kw)
+    failed = ~np.all(np.isfinite(res.unstrained_length), axis=-1)
+    if not failed.any():
+        return res
+    if strict:     # the straight start everywhere, so that the error is the one it raises
+        return catenary_statics(r, towers, com, mass, rope, g, max_dip=max_dip, strict=True,
+                                **kw)
+    again = catenary_statics(r[failed], towers, com[failed], mass, rope, g, max_dip=max_dip,
+                             strict=False, **kw)
+    return _merge(res, again, failed)
+
+
+def _merge(res: CableStatics, part: CableStatics, where: np.ndarray) -> CableStatics:
+    """``res`` with the samples ``where`` replaced by those of ``part``."""
+    from dataclasses import fields, replace
+
+    def put(a, b):
+        a = np.array(a)
+        a[where] = b
+        return a
+
+    cat = replace(res.catenary, **{f.name: put(getattr(res.catenary, f.name),
+                                               getattr(part.catenary, f.name))
+                                   for f in fields(Catenary)})
+    return replace(res, catenary=cat, **{f.name: put(getattr(res, f.name), getattr(part, f.name))
+                                         for f in fields(CableStatics) if f.name != "catenary"})
 
 
 def _soft_min(x, width):
