@@ -1,0 +1,269 @@
+"""Observation modes (scans, drift, on/off, basketweave, multibeam rotation): the observed sky
+path against astropy, rows at their offsets and speeds, transitions against the rest-to-rest
+floor, position angles held on the sky, continuity, and the mode names FAST uses."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fastplan_cli import scans
+from fastplan_cli.checks import violations
+from fastplan_cli.planner import Options, build_plan, chunks, setpoints
+from fastplan_cli.request import parse_request
+from fastplan_cli.timeline import NS
+
+ROOT = Path(__file__).resolve().parents[1]
+REQ = ROOT / "configs" / "requests"
+ARCSEC = math.pi / 180 / 3600
+
+astropy = pytest.importorskip("astropy")
+import astropy.units as u  # noqa: E402
+from astropy.coordinates import AltAz, EarthLocation, SkyCoord  # noqa: E402
+from astropy.time import Time  # noqa: E402
+from astropy.utils import iers as aiers  # noqa: E402
+
+
+def plan_of(name, rate_hz=1, text=None):
+    data = text.encode() if text else (REQ / f"{name}.yaml").read_bytes()
+    return build_plan(parse_request(data, str(REQ / f"{name}.yaml")), Options(rate_hz=rate_hz))
+
+
+@pytest.fixture(scope="module")
+def otf_ra():
+    return plan_of("otf-ra")
+
+
+def observe_samples(plan, res, seg, n=40):
+    t = seg.start_ns + np.linspace(0, seg.end_ns - seg.start_ns - 1, n).astype(np.int64)
+    return t, setpoints(plan, res.config, t, res.rule)
+
+
+def icrs_by_astropy(t_ns, axis, meta):
+    """ICRS of the feed axis (pointing) by astropy's AltAz -> ICRS, with the plan's own UT1-UTC
+    and weather, and astropy's IERS table from astropy-iers-data (the plan's own source)."""
+    with aiers.earth_orientation_table.set(aiers.IERS_A.open(aiers.IERS_A_FILE)):
+        t = Time(t_ns // NS, (t_ns % NS) / NS, format="unix", scale="utc")
+        t.delta_ut1_utc = float(meta["dut1_s"])
+        loc = EarthLocation.from_geodetic(106.856594 * u.deg, 25.652939 * u.deg, 1110.0 * u.m)
+        frame = AltAz(obstime=t, location=loc, pressure=float(meta["pressure_hpa"]) * u.hPa,
+                      temperature=float(meta["temperature_c"]) * u.deg_C,
+                      relative_humidity=float(meta["humidity"]), obswl=0.21 * u.m)
+        za = np.arctan2(np.hypot(axis[:, 0], axis[:, 1]), axis[:, 2])
+        az = np.arctan2(axis[:, 0], axis[:, 1])
+        c = SkyCoord(az=az * u.rad, alt=(np.pi / 2 - za) * u.rad, frame=frame).icrs
+        return c.ra.to_value(u.rad), c.dec.to_value(u.rad)
+
+
+def test_ra_rows_on_the_sky(otf_ra):
+    plan, res = otf_ra
+    obs = parse_request((REQ / "otf-ra.yaml").read_bytes(), "x").observations[0]
+    rows = [s for s in plan.segments if s.kind == "observe"]
+    assert [s.row for s in rows] == [0, 1, 2, 3]
+    spacing = obs.scan.spacing
+    for seg in rows:
+        t, sp = observe_samples(plan, res, seg)
+        ra, dec = icrs_by_astropy(t, sp.axis, plan.metadata)
+        want_dec = obs.target.dec + (seg.row - 1.5) * spacing
+        assert np.max(np.abs(dec - want_dec)) < 0.5 * ARCSEC, seg.row
+        # The beam centre moves along the row at the requested true speed (to 0.1 %).
+        dra = np.unwrap(ra)
+        speed = np.abs(np.diff(dra)) * np.cos(dec[1:]) / (np.diff(t) / NS)
+        assert np.max(np.abs(speed / obs.scan.speed - 1)) < 1e-3, seg.row
+        # Zigzag: even rows towards increasing RA, odd rows back.
+        assert np.sign(dra[-1] - dra[0]) == (1 if seg.row % 2 == 0 else -1)
+        # The reported beam centre agrees with astropy's inverse of the pointing.
+        assert np.max(np.abs(sp.dec - dec)) < 0.5 * ARCSEC
+        # The feed is -r s of that direction.
+        np.testing.assert_allclose(sp.p, -res.config.focal_surface_radius * sp.axis, atol=1e-9)
+    # Rows sit symmetrically about the map centre in RA too.
+    first = rows[0]
+    t0, sp0 = observe_samples(plan, res, first, 2)
+    mid_ra = 0.5 * (sp0.ra[0] + sp0.ra[-1])
+    assert abs((mid_ra - obs.target.ra) * math.cos(sp0.dec[0])) < 0.1 * obs.scan.length / 40
+
+
+def test_transitions_continuous_short_and_within_limits(otf_ra):
+    plan, res = otf_ra
+    lim = res.config.feed_limits["transition"]
+    segs = plan.segments
+    for i, seg in enumerate(segs):
+        if seg.kind != "transition":
+            continue
+        prev, nxt = segs[i - 1], segs[i + 1]
+        for a, b in ((prev, seg), (seg, nxt)):
+            t = np.array([b.start_ns])
+            x, y = a.feed(t), b.feed(t)
+            assert np.linalg.norm(x.p - y.p) < 1e-9
+            assert np.linalg.norm(x.v - y.v) < 1e-9
+            assert np.linalg.norm(x.a - y.a) < 1e-9
+        # Floor: rest to rest over the sky-relative distance from the end of one row to the
+        # start of the next, at the same limits.
+        end_ra, end_dec = prev.sky(np.array([prev.end_ns]))
+        st_ra, st_dec = nxt.sky(np.array([nxt.start_ns]))
+        ang = math.acos(min(1.0, math.sin(end_dec[0]) * math.sin(st_dec[0]) + math.cos(end_dec[0])
+                            * math.cos(st_dec[0]) * math.cos(end_ra[0] - st_ra[0])))
+        floor = scans.floor_duration(ang * res.config.focal_surface_radius, lim)
+        assert seg.duration_s <= 1.25 * floor, (seg.duration_s, floor)
+        assert seg.duration_s < 54.0          # FAST's operational row switch is 54-90 s
+        t = np.linspace(seg.start_ns, seg.end_ns, 200).astype(np.int64)
+        fs = seg.feed(t)
+        assert np.max(np.linalg.norm(fs.a, axis=1)) <= lim.acceleration * (1 + 1e-9)
+        assert np.max(np.linalg.norm(fs.j, axis=1)) <= lim.jerk * (1 + 1e-9)
+        r = np.linalg.norm(fs.p, axis=1)
+        assert np.max(np.abs(r - res.config.focal_surface_radius)) < 1e-9
+    for sp in chunks(plan, res.config, rule=res.rule):
+        assert violations(sp, res.config) == []
+
+
+def pa_on_sky(plan, res, seg, t):
+    sp = setpoints(plan, res.config, t, res.rule)
+    north, east = [], []
+    for k, tk in enumerate(t):
+        ra, dec = seg.sky(np.array([tk]))
+        path = scans.fit_sky(scans.SkyLine(float(ra[0]), float(dec[0]), int(tk)),
+                             int(tk) - 5 * NS, int(tk) + 5 * NS, res.site,
+                             plan_eop(plan), res.atmosphere, True)
+        n, e = scans.position_angle_frame(path, np.array([tk]))
+        north.append(n[0])
+        east.append(e[0])
+    R = sp.cabin_rotation @ sp.ab_rotation
+    return scans.sky_position_angle(R, sp.multibeam[0], np.array(north), np.array(east)), sp
+
+
+def plan_eop(plan):
+    from fastplan_cli import astrometry as A
+    m = plan.metadata
+    return A.EarthOrientation(float(m["dut1_s"]), math.radians(float(m["polar_motion_x_arcsec"])
+                                                             / 3600),
+                              math.radians(float(m["polar_motion_y_arcsec"]) / 3600), "plan")
+
+
+def test_multibeam_holds_the_position_angle(otf_ra):
+    plan, res = otf_ra
+    for seg in [s for s in plan.segments if s.kind == "observe"][:2]:
+        t = seg.start_ns + np.linspace(0, seg.end_ns - seg.start_ns - 1, 5).astype(np.int64)
+        pa, sp = pa_on_sky(plan, res, seg, t)
+        err = np.degrees(np.angle(np.exp(1j * (pa - math.radians(23.4)) * 6))) / 6
+        assert np.max(np.abs(err)) < 0.01
+        assert np.max(np.abs(sp.multibeam[0])) <= res.config.multibeam.range
+
+
+def test_position_angle_through_the_zenith():
+    """A source that passes within arcseconds of the zenith: the feed frame turns smoothly, the
+    multibeam holds the position angle within 0.01 deg with rates within limits."""
+    from fastplan_cli import astrometry as A
+    t_transit = 1797177600 * NS   # 2026-12-13T16:00:00Z
+    _, res0 = plan_of("crab-track")
+    ra, dec = A.observed_to_icrs(np.array([0.0]), np.array([1e-9]), np.array([t_transit]),
+                                 res0.site, plan_eop(_), res0.atmosphere)
+    ra = f"{math.degrees(float(np.ravel(ra)[0])):.7f} deg"
+    dec = f"{math.degrees(float(np.ravel(dec)[0])):.7f} deg"
+    text = ("version: 1\nrate: 1 Hz\nobservations:\n  - name: zenith\n    mode: track\n"
+            f"    target: {{ra: \"{ra}\", dec: \"{dec}\"}}\n"
+            "    start: 2026-12-13T15:55:00Z\n    duration: 10 min\n    rotation: 23.4 deg\n")
+    plan, res = plan_of("zenith", text=text)
+    seg = next(s for s in plan.segments if s.kind == "observe")
+    t = seg.start_ns + np.linspace(0, seg.end_ns - seg.start_ns - 1, 11).astype(np.int64)
+    pa, sp = pa_on_sky(plan, res, seg, t)
+    err = np.degrees(np.angle(np.exp(1j * (pa - math.radians(23.4)) * 6))) / 6
+    assert np.max(np.abs(err)) < 0.01
+    assert np.min(sp.zenith_angle) < 60 * ARCSEC
+    for sp in chunks(plan, res.config, rule=res.rule):
+        assert violations(sp, res.config) == []
+        observing = np.array(sp.segment) == "observe"
+        # The feed frame turns smoothly through the zenith: about 0.002 deg/s.
+        assert np.max(np.abs(np.degrees(sp.multibeam[1][observing]))) < 0.005
+
+
+def test_dec_rows_and_raster():
+    plan, res = plan_of("otf-dec")
+    obs = parse_request((REQ / "otf-dec.yaml").read_bytes(), "x").observations[0]
+    rows = [s for s in plan.segments if s.kind == "observe"]
+    for seg in rows:
+        t, sp = observe_samples(plan, res, seg, 20)
+        ra, dec = icrs_by_astropy(t, sp.axis, plan.metadata)
+        want_ra = obs.target.ra + (seg.row - 1) * obs.scan.spacing / math.cos(obs.target.dec)
+        assert np.max(np.abs((ra - want_ra) * np.cos(dec))) < 0.5 * ARCSEC
+        assert dec[-1] > dec[0]          # raster: every row towards increasing Dec
+        speed = np.abs(np.diff(dec)) / (np.diff(t) / NS)
+        assert np.max(np.abs(speed / obs.scan.speed - 1)) < 1e-3
+    kinds = [s.kind for s in plan.segments]
+    assert kinds.count("transition") == 2
+
+
+def test_drift_crosses_at_mid_drift():
+    plan, res = plan_of("drift")
+    obs = parse_request((REQ / "drift.yaml").read_bytes(), "x").observations
+    d1 = next(s for s in plan.segments if s.kind == "observe" and s.observation == "b0329-drift")
+    mid = (d1.start_ns + d1.end_ns) // 2
+    t = np.array([d1.start_ns, mid, d1.end_ns - 1])
+    fs = d1.feed(t)
+    assert np.max(np.linalg.norm(fs.v, axis=1)) == 0.0
+    sp = setpoints(plan, res.config, t, res.rule)
+    ra, dec = icrs_by_astropy(t, sp.axis, plan.metadata)
+    sep = np.hypot((ra[1] - obs[0].target.ra) * math.cos(dec[1]), dec[1] - obs[0].target.dec)
+    assert sep < 0.5 * ARCSEC
+    # The sky drifts through the beam at the sidereal rate.
+    assert abs((ra[2] - ra[0]) / ((t[2] - t[0]) / NS) - 7.2921e-5) < 2e-7
+    np.testing.assert_allclose(sp.ra, ra, atol=0.5 * ARCSEC / math.cos(dec[0]))
+    d2 = next(s for s in plan.segments if s.observation == "zenith-drift" and s.kind == "observe")
+    p = d2.feed(np.array([d2.start_ns])).p[0]
+    np.testing.assert_allclose(p, [0, 0, -res.config.focal_surface_radius], atol=1e-9)
+
+
+def test_onoff_sequence_and_offset():
+    plan, res = plan_of("onoff")
+    obs = parse_request((REQ / "onoff.yaml").read_bytes(), "x").observations[0]
+    obs_segs = [s for s in plan.segments if s.kind == "observe"]
+    assert [s.label for s in obs_segs] == ["on", "off", "on", "off"]
+    assert obs_segs[0].start_ns == obs.start_ns
+    assert all(abs(s.duration_s - 60.0) < 1e-9 for s in obs_segs)
+    changes = [s for s in plan.segments if s.kind == "switch_focal" and s.start_ns > obs.start_ns]
+    assert len(changes) == 3 and all(c.limits == "switch" for c in changes)
+    assert max(c.duration_s for c in changes) < 30.0   # FAST allows 30 s per change
+    off = obs_segs[1]
+    ra, dec = off.sky(np.array([off.start_ns]))
+    # 30 arcmin east on the sky (a true angle), same Dec.
+    sep = math.acos(math.sin(dec[0]) * math.sin(obs.target.dec) + math.cos(dec[0])
+                    * math.cos(obs.target.dec) * math.cos(ra[0] - obs.target.ra))
+    assert abs(sep - math.radians(0.5)) < 0.5 * ARCSEC and ra[0] > obs.target.ra
+    for sp in chunks(plan, res.config, rule=res.rule):
+        assert violations(sp, res.config) == []
+
+
+def test_basketweave_is_an_ra_map_then_a_dec_map():
+    plan, res = plan_of("basketweave")
+    obs_segs = [s for s in plan.segments if s.kind == "observe"]
+    assert [(s.label, s.row) for s in obs_segs] == [("ra", 0), ("ra", 1), ("ra", 2),
+                                                    ("dec", 0), ("dec", 1), ("dec", 2)]
+    for sp in chunks(plan, res.config, rule=res.rule):
+        assert violations(sp, res.config) == []
+
+
+def test_fast_mode_names_are_aliases():
+    for fast, ours in (("Tracking", "track"), ("TrackingWithAngle", "track"),
+                       ("OnTheFlyMapping", "otf"), ("MultiBeamOTF", "otf"),
+                       ("Drift", "drift"), ("DriftWithAngle", "drift"), ("OnOff", "onoff"),
+                       ("BasketWeaving", "basketweave")):
+        text = (REQ / f"{ {'track': 'crab-track', 'otf': 'otf-ra', 'drift': 'drift', 'onoff': 'onoff', 'basketweave': 'basketweave'}[ours]}.yaml").read_text()
+        import re
+        text = re.sub(r"mode: \w+", f"mode: {fast}", text, count=1)
+        r = parse_request(text.encode(), "x.yaml")
+        assert r.observations[0].mode == ours
+
+
+def test_multibeam_convention_round_trip():
+    rng = np.random.default_rng(4)
+    from fastplan_cli.kinematics.rotations import tilt_torsion_matrix
+    R = tilt_torsion_matrix(rng.uniform(-3, 3, 50), rng.uniform(0, 0.7, 50),
+                            rng.uniform(-3, 3, 50))
+    s = R[:, :, 2]
+    north = np.cross(np.cross(s, [0, 0, 1.0]), s)
+    north /= np.linalg.norm(north, axis=1, keepdims=True)
+    east = np.cross(north, s)
+    for pa in (0.0, 0.4, 2.0, -1.0):
+        m = scans.multibeam_angle(R, north, east, pa)
+        back = scans.sky_position_angle(R, m, north, east)
+        np.testing.assert_allclose(np.angle(np.exp(1j * (back - pa))), 0, atol=1e-12)
