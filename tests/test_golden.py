@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from fastplan_cli.cli import run_plan
+from invariants import check_plan
 from planio import compare, golden_dump, read_plan
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,7 +29,12 @@ def test_golden(name, tmp_path):
     shutil.copy(REQUESTS / f"{name}.yaml", tmp_path / f"{name}.yaml")
     out = tmp_path / f"{name}.mcap"
     run_plan(tmp_path / f"{name}.yaml", out, None, 1, None)
-    dump = golden_dump(read_plan(out))
+    data = read_plan(out)
+    # Every example plan passes the invariant checker (limits per segment kind, continuity,
+    # the zenith-angle cap, kinematic closure).
+    problems = check_plan(data)
+    assert not problems, "\n".join(problems[:20])
+    dump = golden_dump(data)
     golden = GOLDEN / f"{name}.json"
     if os.environ.get("FASTPLAN_UPDATE_GOLDENS") == "1" or not golden.exists():
         if not golden.exists() and os.environ.get("CI"):
