@@ -187,12 +187,73 @@ def _field(line: str, cols: tuple[int, int]) -> str:
     return line[cols[0]:cols[1]].strip()
 
 
+def _fixed_width(text: str) -> np.ndarray | None:
+    """The file as an (N, width) array of bytes when every line has the same length (as IERS
+    writes them), else None."""
+    try:
+        data = text.encode("ascii")
+    except UnicodeEncodeError:
+        return None
+    width = data.find(b"\n") + 1
+    if width < _UT1_B[1] + 1 or len(data) % width or data[-1:] != b"\n":
+        return None
+    rows = np.frombuffer(data, dtype=np.uint8).reshape(-1, width)
+    if np.any(rows[:, -1] != ord("\n")) or np.any(rows[:, :-1] == ord("\r")):
+        return None
+    return rows
+
+
+def _numbers(rows: np.ndarray, cols: tuple[int, int]):
+    """The field ``cols`` of every row as floats, and where it is blank."""
+    field = np.ascontiguousarray(rows[:, cols[0]:cols[1]])
+    blank = np.all(field == ord(" "), axis=1)
+    values = np.zeros(field.shape[0])
+    text = field[~blank].view(f"S{cols[1] - cols[0]}")[:, 0]
+    values[~blank] = text.astype(np.float64)
+    return values, blank
+
+
+def _parse_vectorised(text: str, source: str) -> IersTable | None:
+    """:func:`parse_finals2000a` for a well-formed file, column by column with numpy (20 ms for
+    the 20 000 rows of finals2000A.all instead of 0.3 s line by line). None when anything is
+    unusual, for the line-by-line parser to report it exactly."""
+    rows = _fixed_width(text)
+    if rows is None:
+        return None
+    try:
+        mjd, blank_mjd = _numbers(rows, _MJD)
+        a = [_numbers(rows, c) for c in (_PMX_A, _PMY_A, _UT1_A)]
+        b = [_numbers(rows, c) for c in (_PMX_B, _PMY_B, _UT1_B)]
+    except ValueError:
+        return None
+    empty = a[0][1] & a[1][1] & a[2][1]
+    n = int(np.argmax(empty)) if empty.any() else rows.shape[0]
+    if blank_mjd.any() or not np.all(empty[n:]) or n < 2 or np.any(a[0][1][:n] | a[1][1][:n]
+                                                                    | a[2][1][:n]):
+        return None
+    pmx, pmy, dut1 = (np.where(bb[1][:n], aa[0][:n], bb[0][:n]) for aa, bb in zip(a, b))
+    mjd = mjd[:n]
+    if not (np.all(np.isfinite(mjd)) and np.all(np.isfinite(pmx)) and np.all(np.isfinite(pmy))
+            and np.all(np.isfinite(dut1)) and np.all(np.abs(dut1) < 1.0)
+            and np.all(np.abs(pmx) <= 5.0) and np.all(np.abs(pmy) <= 5.0)
+            and np.all(np.diff(mjd) > 0.0)):
+        return None
+    ut1_tai = dut1 - _tai_utc_s(mjd)
+    if np.any(np.abs(np.diff(ut1_tai)) > 0.5 * np.maximum(np.diff(mjd), 1.0)):
+        return None
+    return IersTable(mjd_utc=mjd, ut1_tai_s=ut1_tai, xp_rad=pmx * ARCSEC, yp_rad=pmy * ARCSEC,
+                     predicted=rows[:n, _UT1_FLAG] == ord("P"), source=source)
+
+
 def parse_finals2000a(text: str, source: str) -> IersTable:
     """Parse the text of a finals2000A file; ``source`` names it in messages and reports.
 
     Raises :class:`~fastplan_cli.errors.RequestError` listing every malformed line (file, line,
     column, field and what was expected).
     """
+    table = _parse_vectorised(text, source)
+    if table is not None:
+        return table
     problems: list[Problem] = []
     rows: list[tuple[float, float, float, float, bool]] = []
     empty_after: int | None = None  # line number of the first row without values
