@@ -1,5 +1,6 @@
 """``fastplan schema``: a valid JSON Schema that accepts every bundled example request."""
 
+import re
 import json
 from pathlib import Path
 
@@ -15,13 +16,20 @@ EXAMPLES = sorted((ROOT / "configs" / "requests").glob("*.y*ml"))
 
 
 class EditorLoader(yaml.SafeLoader):
-    """A YAML loader that leaves timestamps as strings, as YAML 1.2 editors
-    (yaml-language-server) do; PyYAML's 1.1 rules would turn ``start:`` into a datetime."""
+    """A YAML loader with YAML 1.2's core rules, as editors (yaml-language-server) use:
+    timestamps stay strings (PyYAML's 1.1 rules would turn ``start:`` into a datetime) and only
+    true/false are booleans (1.1 reads the on/off mode's ``off:`` key as False)."""
 
 
 EditorLoader.yaml_implicit_resolvers = {
     k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:timestamp"]
     for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+for _first in list(EditorLoader.yaml_implicit_resolvers):
+    EditorLoader.yaml_implicit_resolvers[_first] = [
+        (tag, rx) for tag, rx in EditorLoader.yaml_implicit_resolvers[_first]
+        if tag != "tag:yaml.org,2002:bool"]
+EditorLoader.add_implicit_resolver("tag:yaml.org,2002:bool",
+                                   re.compile(r"^(?:true|false)$"), list("tf"))
 
 
 @pytest.fixture(scope="module")

@@ -68,15 +68,18 @@ def test_sample_cap_from_the_config(tmp_path):
 
 def test_sample_cap_refuses_before_allocating(tmp_path):
     """1.5 h at 1000 Hz is 5.4 million samples per topic (gigabytes of setpoints, about 1.5 GB
-    of MCAP): refused with the bundled cap, by a process that never grows large."""
+    of MCAP): refused with the bundled cap, by a process that never grows large. (The child's
+    own high-water mark, VmHWM: ru_maxrss would carry over the forking parent's across exec.)"""
     req = request(tmp_path, track(start="2026-12-13T16:00:00Z", duration="1.5 h"),
                   rate="1000 Hz")
     child = ("import json, resource, sys\n"
              "from click.testing import CliRunner\n"
              "from fastplan_cli.cli import main\n"
              "r = CliRunner().invoke(main, ['plan', sys.argv[1], '-o', sys.argv[2]])\n"
+             "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')]\n"
              "print(json.dumps({'exit': r.exit_code, 'stderr': r.stderr,\n"
-             "                  'rss_kb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))\n")
+             "                  'rss_kb': int(hwm[0].split()[1]) if hwm else\n"
+             "                  resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))\n")
     p = subprocess.run([sys.executable, "-c", child, str(req), str(tmp_path / "p.mcap")],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
