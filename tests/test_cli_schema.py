@@ -1,7 +1,7 @@
 """``fastplan schema``: a valid JSON Schema that accepts every bundled example request."""
 
-import re
 import json
+import re
 from pathlib import Path
 
 import jsonschema
