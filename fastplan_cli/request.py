@@ -154,13 +154,17 @@ class _WhereMap(S.Map):
 _NAME = S.String(pattern=NAME_PATTERN, max_length=64,
                  hint="use 1-64 letters, digits, '.', '_' or '-'",
                  description="unique name: letters, digits, . _ - (at most 64)")
-_PM = S.Quantity("angular_rate", minimum=-1e-6, maximum=1e-6, example="10 mas/yr",
+JULIAN_YEAR_S = 31557600.0
+_PM_MAX = 20.0 * math.pi / 180 / 3600 / JULIAN_YEAR_S      # 20 arcsec/yr (Barnard's: 10.4)
+_PM = S.Quantity("angular_rate", minimum=-_PM_MAX, maximum=_PM_MAX, example="10 mas/yr",
                  description="proper motion")
 
 
 def _icrs_target(d, n) -> Target:
-    return Target(d["ra"], d["dec"], d["pm_ra_cosdec"].si if "pm_ra_cosdec" in d else 0.0,
-                  d["pm_dec"].si if "pm_dec" in d else 0.0,
+    # Proper motions are parsed as rad/s (SI) and kept as rad/yr, the unit ERFA uses.
+    return Target(d["ra"], d["dec"],
+                  d["pm_ra_cosdec"].si * JULIAN_YEAR_S if "pm_ra_cosdec" in d else 0.0,
+                  d["pm_dec"].si * JULIAN_YEAR_S if "pm_dec" in d else 0.0,
                   d["parallax"].si if "parallax" in d else 0.0,
                   d["radial_velocity"].si if "radial_velocity" in d else 0.0,
                   float(d.get("epoch", 2000.0)))

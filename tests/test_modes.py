@@ -267,3 +267,37 @@ def test_multibeam_convention_round_trip():
         m = scans.multibeam_angle(R, north, east, pa)
         back = scans.sky_position_angle(R, m, north, east)
         np.testing.assert_allclose(np.angle(np.exp(1j * (back - pa))), 0, atol=1e-12)
+
+
+def test_proper_motion_target_points_where_erfa_says():
+    """A target with proper motion at epoch 2016.0: the feed axis on the observing segment
+    agrees with ERFA's full transform given the same space motion (catalogue mu_alpha*)."""
+    import erfa
+    from fastplan_cli import astrometry as A
+    text = ("version: 1\nrate: 1 Hz\nobservations:\n  - name: pm\n    mode: track\n"
+            "    target: {ra: \"05h34m31.94s\", dec: \"+22d00m52.2s\", pm_ra_cosdec: 2000 mas/yr, "
+            "pm_dec: -3000 mas/yr, parallax: 50 mas, epoch: 2016.0}\n"
+            "    start: 2026-12-13T16:00:00Z\n    duration: 2 min\n")
+    plan, res = plan_of("pm", text=text)
+    seg = next(s for s in plan.segments if s.kind == "observe")
+    t = seg.start_ns + np.linspace(0, seg.end_ns - seg.start_ns - 1, 5).astype(np.int64)
+    sp = setpoints(plan, res.config, t, res.rule)
+    tgt = A.Target.from_pm_ra_cosdec(1.4596726677614609, 0.3842255081802917,
+                                     2.0 * ARCSEC, -3.0 * ARCSEC, 0.05, 0.0, 2016.0)
+    eop = plan_eop(plan)
+    jd1, jd2 = A.utc_jd(t)
+    atm = res.atmosphere
+    aob, zob, *_ = erfa.atco13(*tgt.at_j2000(), jd1, jd2, eop.dut1_s, res.site.longitude,
+                               res.site.latitude, res.site.height, eop.xp_rad, eop.yp_rad,
+                               atm.pressure_hpa, atm.temperature_c, atm.humidity,
+                               atm.wavelength_um)
+    s = np.stack([np.sin(zob) * np.sin(aob), np.sin(zob) * np.cos(aob), np.cos(zob)], 1)
+    sep = np.arctan2(np.linalg.norm(np.cross(s, sp.axis), axis=1), np.sum(s * sp.axis, 1))
+    assert np.max(sep) < 0.05 * ARCSEC
+    # Without the proper motion the pointing would be off by about 2 x 10.95 yr x 3.6"/yr.
+    aob0, zob0, *_ = erfa.atco13(1.4596726677614609, 0.3842255081802917, 0, 0, 0, 0, jd1, jd2,
+                                 eop.dut1_s, res.site.longitude, res.site.latitude,
+                                 res.site.height, eop.xp_rad, eop.yp_rad, atm.pressure_hpa,
+                                 atm.temperature_c, atm.humidity, atm.wavelength_um)
+    s0 = np.stack([np.sin(zob0) * np.sin(aob0), np.sin(zob0) * np.cos(aob0), np.cos(zob0)], 1)
+    assert np.arctan2(np.linalg.norm(np.cross(s0, s)[0]), s0[0] @ s[0]) > 20 * ARCSEC
