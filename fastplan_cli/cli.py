@@ -417,8 +417,8 @@ def schema_cmd(ctx):
 
 
 def _examples() -> dict[str, bytes]:
-    import importlib.resources
-    root = importlib.resources.files("fastplan_cli.configs").joinpath("requests")
+    from .config import bundled_root
+    root = bundled_root().joinpath("requests")
     return {p.name.rsplit(".", 1)[0]: p.read_bytes() for p in sorted(root.iterdir(),
                                                                       key=lambda p: p.name)
             if p.name.endswith((".yaml", ".yml"))}

@@ -270,8 +270,21 @@ def config_from_bytes(data: bytes, file: str, source: str) -> Config:
         source=source, raw=data)
 
 
+def bundled_root():
+    """The bundled configs: package data ``fastplan_cli.configs`` when installed; in a source
+    checkout imported without installing (e.g. ``python -m pytest`` from the repository root,
+    which puts the checkout first on sys.path), the top-level ``configs/`` beside the package."""
+    try:
+        return importlib.resources.files("fastplan_cli.configs")
+    except ModuleNotFoundError:
+        source = Path(__file__).resolve().parent.parent / "configs"
+        if (source / "fast.yaml").is_file():
+            return source
+        raise
+
+
 def bundled_config_bytes(name: str) -> bytes:
-    return importlib.resources.files("fastplan_cli.configs").joinpath(f"{name}.yaml").read_bytes()
+    return bundled_root().joinpath(f"{name}.yaml").read_bytes()
 
 
 def load_config(ref: str, base_dir: Path | None = None) -> Config:

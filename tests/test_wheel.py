@@ -29,7 +29,10 @@ def test_wheel_installs_and_plans_the_example(tmp_path):
     site = Path(run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]
                     ).stdout.strip())
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    run([str(py), "-m", "pip", "install", "--no-deps", "--no-index", "-q", str(wheel)])
+    # --ignore-installed: this environment's own fastplan is visible through the .pth file and
+    # would otherwise count as already installed.
+    run([str(py), "-m", "pip", "install", "--no-deps", "--no-index", "--ignore-installed", "-q",
+         str(wheel)])
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
