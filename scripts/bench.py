@@ -1,0 +1,472 @@
+"""Benchmarks of issue 9 (performance): each measurement beside its target, in one table.
+
+1. End to end: ``fastplan plan`` of a generated 12-hour night of tracks (30-60 min each, sources
+   picked with ``astrometry.windows_within`` so that each stays within the zenith-angle limit,
+   switches between them) at 10 Hz, against the floor: the mcap writer alone (``Writer.
+   add_message`` with the same settings as ``mcap_io.PlanWriter``) writing the same message
+   bytes, read back from the plan. Target: at most 2.0 x the floor. Also setpoints per second.
+   ``e2e-otf``: the same night with every third observation a MultiBeamOTF map (8 rows).
+2. Astrometry: ``scripts/bench_astrometry.py`` (fast path against ``erfa.atco13`` per sample).
+   Target: at least 50 x faster, within 0.05 arcsec.
+3. Cold start: ``fastplan plan`` of a 1-minute track, process start to exit, against a bare
+   ``python -c "import numpy, erfa, mcap, yaml, click"``. Target: at most 2 x.
+4. Memory: ``scripts/memory_check.py``: peak RSS of a 24-hour plan at 10 Hz. Target < 500 MB.
+5. Writer settings: time and size of the night's messages written with no compression, lz4 and
+   zstd at several chunk sizes (the writer alone), and the time to read them back.
+
+Times are medians of repeats, and each ratio is measured side by side (interleaved) in one run,
+because the machine is shared. A report, not a timed test: ``--quick`` runs every measurement
+at tiny sizes (CI runs it to prove the benchmarks still work and asserts nothing about times).
+
+    python scripts/bench.py                 # full: about 10 minutes on 2 cores
+    python scripts/bench.py --quick         # seconds
+    python scripts/bench.py --only e2e,cold --repeats 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import io
+import json
+import math
+import os
+import statistics
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from fastplan_cli import astrometry as A  # noqa: E402
+
+NS = 1_000_000_000
+SITE = A.Site(math.radians(106.856594), math.radians(25.652939), 1110.0)   # configs/fast.yaml
+ATMOSPHERE = A.Atmosphere(887.0, 8.0, 0.8)
+NIGHT_START_NS = (1797120000 + 10 * 3600 + 1800) * NS     # 2026-12-13T10:30:00Z
+ZA_MARGIN_DEG = 1.5      # start/termination segments run a little beyond the track itself
+BARE = "import numpy, erfa, mcap, yaml, click"
+
+# (name, ICRS ra deg, dec deg): radio sources and fields across the sky FAST sees.
+SOURCES = [
+    ("cas-a", 350.850, 58.815), ("m31", 10.685, 41.269), ("3c48", 24.422, 33.160),
+    ("ngc1275", 49.951, 41.512), ("b0329p54", 53.247, 54.579), ("3c123", 69.268, 29.671),
+    ("crab", 83.633, 22.015), ("3c147", 85.650, 49.852), ("orion", 83.822, -5.391),
+    ("3c161", 96.792, -5.885), ("b0809p74", 123.750, 74.480), ("3c196", 123.400, 48.217),
+    ("m81", 148.888, 69.065), ("3c236", 151.507, 34.903), ("3c273", 187.278, 2.052),
+    ("m87", 187.706, 12.391), ("3c286", 202.784, 30.509), ("ngc5055", 198.955, 42.029),
+    ("3c295", 212.836, 52.203), ("b1508p55", 227.370, 55.530), ("3c345", 250.745, 39.810),
+    ("b1937p21", 294.910, 21.583), ("cyg-a", 299.868, 40.734), ("dr21", 309.750, 42.330),
+    ("3c433", 320.937, 25.070), ("b2021p51", 305.380, 51.910), ("3c446", 336.447, -4.950),
+    ("3c454.3", 343.491, 16.148), ("ngc7331", 339.267, 34.416),
+]
+
+
+def _utc(t_ns: int) -> str:
+    return dt.datetime.fromtimestamp(t_ns // NS, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _target(ra_deg, dec_deg):
+    return A.Target(math.radians(ra_deg), math.radians(dec_deg))
+
+
+def _pointing(ra_deg, dec_deg, t_ns, eop):
+    az, zd = A.observed(_target(ra_deg, dec_deg), np.array([t_ns]), SITE, eop, ATMOSPHERE)
+    return A.direction(az, zd)[:, 0]
+
+
+OTF_ROWS, OTF_ROW_ARCMIN, OTF_SPEED = 8, 60.0, 15.0     # MultiBeamOTF maps in the night
+OTF_ROW_GAP_S = 40        # a rough allowance for the turn between rows, to pick the window
+
+
+def _schedule(hours, start_ns, track_min, gap_s, max_za_deg, otf_every, delays):
+    """The night's observations: (mode, name, ra, dec, start_ns, duration_ns)."""
+    eop = A.EarthOrientation.zero()
+    end_ns = start_ns + int(round(hours * 3600)) * NS
+    limit = math.radians(max_za_deg - ZA_MARGIN_DEG)
+    windows = {name: A.windows_within(_target(ra, dec), start_ns, end_ns, SITE, eop, ATMOSPHERE,
+                                      limit) for name, ra, dec in SOURCES}
+    lengths = np.linspace(track_min[0], track_min[1], 7)
+    otf_ns = int(OTF_ROWS * (OTF_ROW_ARCMIN * 60 / OTF_SPEED + OTF_ROW_GAP_S)) * NS
+    obs, used, t, prev = [], set(), start_ns, np.array([0.0, 0.0, 1.0])
+    while True:
+        t += delays.get(len(obs), 0) * NS
+        otf = otf_every > 0 and len(obs) % otf_every == otf_every - 1
+        dur = otf_ns if otf else int(round(lengths[len(obs) % lengths.size] * 60)) * NS
+        if t + dur > end_ns:
+            dur = (end_ns - t) // NS * NS
+            if otf or dur < min(track_min[0] * 60 * NS, end_ns - start_ns):
+                break
+        best = None
+        for name, ra, dec in SOURCES:
+            if name in used or not any(a <= t and t + dur <= b for a, b in windows[name]):
+                continue
+            sep = float(np.arccos(np.clip(_pointing(ra, dec, t, eop) @ prev, -1.0, 1.0)))
+            if best is None or sep < best[0]:
+                best = (sep, name, ra, dec)
+        if best is None:
+            t += 600 * NS
+            continue
+        _, name, ra, dec = best
+        used.add(name)
+        obs.append(("otf" if otf else "track", name, ra, dec, t, dur))
+        prev = _pointing(ra, dec, t + dur, eop)
+        t += dur + gap_s * NS
+    return obs
+
+
+def _yaml(obs, rate_hz) -> str:
+    lines = ["version: 1", "config: fast", f"rate: {rate_hz:g} Hz",
+             "atmosphere: {pressure: 887 hPa, temperature: 8 degC, humidity: 0.8}",
+             "start_from: park", "observations:"]
+    for mode, name, ra, dec, t, dur in obs:
+        lines += [f"  - name: {name}", f"    mode: {'MultiBeamOTF' if mode == 'otf' else 'track'}",
+                  f"    target: {{ra: {ra} deg, dec: {dec} deg}}", f"    start: {_utc(t)}"]
+        if mode == "otf":
+            lines += [f"    scan: {{direction: ra, speed: {OTF_SPEED:g} arcsec/s, length: "
+                      f"{OTF_ROW_ARCMIN:g} arcmin, rows: {OTF_ROWS}, spacing: 21.66 arcmin, "
+                      "pattern: zigzag}"]
+        else:
+            lines += [f"    duration: {dur // NS} s"]
+    lines += ["  - name: park", "    mode: park"]
+    return "\n".join(lines) + "\n"
+
+
+def night_request(hours: float = 12.0, rate_hz: float = 10, start_ns: int = NIGHT_START_NS,
+                  track_min: tuple[float, float] = (30.0, 60.0), gap_s: int = 420,
+                  max_za_deg: float = 40.0, otf_every: int = 3) -> tuple[str, dict]:
+    """A night of observations as request YAML, and a summary (counts of tracks and maps).
+
+    Tracks last 30-60 min (cycling through ``track_min``); every ``otf_every``-th observation
+    is a MultiBeamOTF map instead (0: none). Each next observation is the source, not yet
+    observed, whose window within ``max_za_deg - ZA_MARGIN_DEG`` (astrometry.windows_within)
+    covers it and which is nearest on the sky to where the previous one ended, ``gap_s``
+    later. When no source fits the feed waits 10 minutes (a hold). A switch that needs more
+    than the gap delays that observation (the planner says by how much) and the rest of the
+    night is picked again. Starts from and ends at the park position."""
+    from fastplan_cli import planner
+    from fastplan_cli.errors import InfeasibleError
+    from fastplan_cli.request import parse_request
+    delays: dict[int, int] = {}
+    for _ in range(40):
+        obs = _schedule(hours, start_ns, track_min, gap_s, max_za_deg, otf_every, delays)
+        text = _yaml(obs, rate_hz)
+        try:
+            planner.build_plan(parse_request(text.encode(), "night.yaml"))
+        except InfeasibleError as exc:
+            names = [o[1] for o in obs]
+            if exc.quantity != "time" or exc.observation not in names:
+                raise
+            i = names.index(exc.observation)
+            delays[i] = delays.get(i, 0) + int(math.ceil(exc.limit - exc.value)) + 60
+            continue
+        return text, {"tracks": sum(o[0] == "track" for o in obs),
+                      "maps": sum(o[0] == "otf" for o in obs)}
+    raise RuntimeError("could not schedule the night")
+
+
+def track_request(minutes: float = 1.0, rate_hz: float = 10) -> str:
+    return ("version: 1\nconfig: fast\n" f"rate: {rate_hz:g} Hz\n"
+            "observations:\n  - name: crab\n    mode: track\n"
+            "    target: {ra: 83.633 deg, dec: 22.015 deg}\n"
+            "    start: 2026-12-13T17:00:00Z\n" f"    duration: {minutes * 60:g} s\n")
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers
+
+
+def _fastplan() -> list[str]:
+    exe = Path(sys.executable).with_name("fastplan")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "fastplan_cli"]
+
+
+def _run(cmd: list[str], env: dict | None = None) -> float:
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
+    return wall
+
+
+def _median(xs):
+    return statistics.median(xs)
+
+
+def plan_messages(path: Path, batch: int = 50_000):
+    """The messages of an MCAP file in file order, in lists of ``(channel_id, log_time,
+    publish_time, data)``, parsed straight from its chunks; and its summary."""
+    from mcap.reader import make_reader
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+
+    def gen():
+        import lz4.frame
+        import zstandard
+        rec = struct.Struct("<BQ").unpack_from
+        head = struct.Struct("<HIQQ").unpack_from
+        out = []
+        with open(path, "rb") as f:
+            for ci in chunks:
+                f.seek(ci.chunk_start_offset)
+                record = f.read(ci.chunk_length)
+                pos = 1 + 8 + 8 + 8 + 8 + 4
+                (n,) = struct.unpack_from("<I", record, pos)
+                pos += 4 + n
+                (size,) = struct.unpack_from("<Q", record, pos)
+                body = record[pos + 8:pos + 8 + size]
+                if ci.compression == "zstd":
+                    body = zstandard.ZstdDecompressor().decompress(
+                        body, max_output_size=ci.uncompressed_size)
+                elif ci.compression == "lz4":
+                    body = lz4.frame.decompress(body)
+                pos, end = 0, len(body)
+                while pos < end:
+                    op, length = rec(body, pos)
+                    pos += 9
+                    if op == 0x05:
+                        cid, _seq, log_time, publish_time = head(body, pos)
+                        out.append((cid, log_time, publish_time, body[pos + 22:pos + length]))
+                        if len(out) == batch:
+                            yield out
+                            out = []
+                    pos += length
+        if out:
+            yield out
+    return summary, gen
+
+
+def floor_write(path: Path, out: Path, compression: str = "zstd",
+                chunk_size: int | None = None, limit: int | None = None) -> dict:
+    """Time the mcap writer alone (``Writer.add_message`` per message) writing the messages of
+    ``path`` with its schemas and channels, to ``out``; only the writer's calls are timed
+    (reading the source file is not). Settings default to ``mcap_io.PlanWriter``'s."""
+    from mcap.writer import CompressionType, Writer
+
+    from fastplan_cli import mcap_io
+    summary, batches = plan_messages(path)
+    comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE}[compression]
+    elapsed, count = 0.0, 0
+    with open(out, "wb") as stream:
+        t0 = time.perf_counter()
+        w = Writer(stream, chunk_size=chunk_size or mcap_io.CHUNK_SIZE, compression=comp)
+        w.start(profile="", library=mcap_io.LIBRARY)
+        chan = {}
+        for cid, ch in sorted(summary.channels.items()):
+            s = summary.schemas[ch.schema_id]
+            sid = w.register_schema(name=s.name, encoding=s.encoding, data=s.data)
+            chan[cid] = w.register_channel(topic=ch.topic, message_encoding=ch.message_encoding,
+                                           schema_id=sid)
+        elapsed += time.perf_counter() - t0
+        for msgs in batches():
+            if limit is not None:
+                msgs = msgs[:limit - count]
+            t0 = time.perf_counter()
+            add = w.add_message
+            for cid, lt, pt, data in msgs:
+                add(chan[cid], lt, data, pt)
+            elapsed += time.perf_counter() - t0
+            count += len(msgs)
+            if limit is not None and count >= limit:
+                break
+        t0 = time.perf_counter()
+        w.finish()
+        stream.flush()
+        os.fsync(stream.fileno())
+        elapsed += time.perf_counter() - t0
+    return {"seconds": elapsed, "messages": count, "bytes": out.stat().st_size}
+
+
+def _samples(path: Path) -> int:
+    from mcap.reader import make_reader
+    with open(path, "rb") as f:
+        s = make_reader(f).get_summary()
+    feed = next(c for c, ch in s.channels.items() if ch.topic == "/feed")
+    return int(s.statistics.channel_message_counts[feed])
+
+
+# --------------------------------------------------------------------------------------------
+# The five measurements
+
+
+def bench_e2e(work: Path, hours: float, rate_hz: float, repeats: int, otf_every: int,
+              track_min: tuple[float, float] = (30.0, 60.0)) -> dict:
+    work.mkdir(parents=True, exist_ok=True)
+    text, counts = night_request(hours, rate_hz, track_min=track_min, otf_every=otf_every)
+    req = work / "night.yaml"
+    req.write_text(text)
+    out = work / "night.mcap"
+    plan_s, floor_s = [], []
+    floor = {}
+    for _ in range(repeats):
+        plan_s.append(_run(_fastplan() + ["plan", str(req), "-o", str(out), "-q"]))
+        floor = floor_write(out, work / "floor.mcap")
+        floor_s.append(floor["seconds"])
+    n = _samples(out)
+    ratio = [p / f for p, f in zip(plan_s, floor_s)]
+    return {**counts, "hours": hours, "rate_hz": rate_hz, "samples": n,
+            "messages": floor["messages"], "file_mb": out.stat().st_size / 2**20,
+            "plan_s": _median(plan_s), "floor_s": _median(floor_s), "ratio": _median(ratio),
+            "us_per_message_floor": _median(floor_s) / floor["messages"] * 1e6,
+            "setpoints_per_s": n / _median(plan_s), "plan": out}
+
+
+def bench_astrometry(quick: bool) -> dict:
+    cmd = [sys.executable, str(HERE / "bench_astrometry.py")] + (["--quick"] if quick else [])
+    r = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    out = {}
+    for line in r.stdout.splitlines():
+        if line.startswith("ratio:"):
+            out["ratio"] = float(line.split()[1])
+        elif line.startswith("max separation:"):
+            out["sep_arcsec"] = float(line.split()[2])
+        elif line.startswith("fast path:"):
+            out["fast_us"] = float(line.split()[2])
+        elif line.startswith("atco13:"):
+            out["atco13_us"] = float(line.split()[1])
+    return out
+
+
+def bench_cold(work: Path, repeats: int) -> dict:
+    """Both commands with compiled bytecode, as an installed package has it: this
+    environment sets PYTHONDONTWRITEBYTECODE, which would recompile fastplan's own modules on
+    every start (site-packages have theirs), so the bytecode goes to a temporary
+    PYTHONPYCACHEPREFIX, filled by a first run of each command that is not timed."""
+    req = work / "minute.yaml"
+    req.write_text(track_request(1.0, 10))
+    out = work / "minute.mcap"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(work / "pycache")
+    plan = _fastplan() + ["plan", str(req), "-o", str(out), "-q"]
+    bare = [sys.executable, "-c", BARE]
+    _run(plan, env)
+    _run(bare, env)
+    plan_s, bare_s = [], []
+    for _ in range(repeats):
+        bare_s.append(_run(bare, env))
+        plan_s.append(_run(plan, env))
+    ratio = [p / b for p, b in zip(plan_s, bare_s)]
+    return {"plan_s": _median(plan_s), "bare_s": _median(bare_s), "ratio": _median(ratio)}
+
+
+def bench_memory(quick: bool) -> dict:
+    cmd = [sys.executable, str(HERE / "memory_check.py")] + (["--quick"] if quick else [])
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    return json.loads(r.stdout)
+
+
+def bench_writer(work: Path, plan: Path, repeats: int, limit: int | None) -> list[dict]:
+    """Each compression and chunk size writing the same messages (the first ``limit``), and
+    the time to read them back (decompress and split the records: the part that depends on
+    the settings)."""
+    rows = []
+    settings = [("none", 1 << 20), ("lz4", 1 << 20), ("zstd", 256 << 10), ("zstd", 1 << 20),
+                ("zstd", 4 << 20), ("zstd", 16 << 20), ("lz4", 4 << 20)]
+    for comp, size in settings:
+        times, read_times, res = [], [], {}
+        out = work / f"w-{comp}-{size}.mcap"
+        for _ in range(repeats):
+            res = floor_write(plan, out, comp, size, limit)
+            times.append(res["seconds"])
+            t0 = time.perf_counter()
+            _, batches = plan_messages(out)
+            for _b in batches():
+                pass
+            read_times.append(time.perf_counter() - t0)
+        rows.append({"compression": comp, "chunk_kib": size >> 10, "messages": res["messages"],
+                     "write_s": _median(times), "read_s": _median(read_times),
+                     "mb": res["bytes"] / 2**20})
+        out.unlink()
+    return rows
+
+
+# --------------------------------------------------------------------------------------------
+# Report
+
+
+def _table(rows):
+    widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip()
+                     for r in rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="tiny sizes, one repeat (for CI)")
+    ap.add_argument("--only", default="e2e,e2e-otf,astrometry,cold,memory,writer",
+                    help="comma-separated subset of e2e (tracks), e2e-otf (tracks and OTF "
+                    "maps), astrometry, cold, memory, writer")
+    ap.add_argument("--hours", type=float, default=None, help="length of the night (12)")
+    ap.add_argument("--repeats", type=int, default=None, help="repeats of each timing")
+    ap.add_argument("--json", type=Path, default=None, help="also write the results here")
+    args = ap.parse_args(argv)
+    only = set(args.only.split(","))
+    hours = args.hours or (1.0 if args.quick else 12.0)
+    rate = 1 if args.quick else 10
+    repeats = args.repeats or (1 if args.quick else 3)
+    results: dict = {}
+    rows = [("measurement", "value", "target", "meets")]
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        for key, otf in (("e2e", 0), ("e2e-otf", 3)):
+            if key not in only and not (key == "e2e" and "writer" in only):
+                continue
+            e = bench_e2e(work / key, hours, rate, repeats if key in only else 1,
+                          2 if otf and args.quick else otf,
+                          (10.0, 15.0) if args.quick else (30.0, 60.0))
+            plan = e.pop("plan")
+            results[key] = e
+            if key in only:
+                rows += [
+                    (f"{key}: plan of a {hours:g} h night, {e['tracks']} tracks, {e['maps']} "
+                     f"OTF maps, {rate:g} Hz, {e['samples']} samples",
+                     f"{e['plan_s']:.1f} s", "", ""),
+                    (f"{key}: floor (mcap writer alone, {e['messages']} messages)",
+                     f"{e['floor_s']:.1f} s ({e['us_per_message_floor']:.1f} us/msg)", "", ""),
+                    (f"{key}: plan / floor", f"{e['ratio']:.2f} x", "<= 2.0 x",
+                     "yes" if e["ratio"] <= 2.0 else "NO"),
+                    (f"{key}: setpoints per second", f"{e['setpoints_per_s']:.0f}", "", "")]
+            if key == "e2e" and "writer" in only:
+                results["writer"] = bench_writer(work / key, plan, repeats,
+                                                 20_000 if args.quick else None)
+        if "astrometry" in only:
+            a = results["astrometry"] = bench_astrometry(args.quick)
+            rows += [("astrometry: atco13 / fast path", f"{a['ratio']:.1f} x", ">= 50 x",
+                      "yes" if a["ratio"] >= 50 else "NO"),
+                     ("astrometry: max separation", f"{a['sep_arcsec']:.4f} arcsec",
+                      "<= 0.05 arcsec", "yes" if a["sep_arcsec"] <= 0.05 else "NO")]
+        if "cold" in only:
+            c = results["cold"] = bench_cold(work, repeats if args.quick else max(repeats, 7))
+            rows += [("cold start: plan of a 1-minute track", f"{c['plan_s']:.2f} s", "", ""),
+                     (f"cold start: bare python -c '{BARE}'", f"{c['bare_s']:.2f} s", "", ""),
+                     ("cold start: plan / bare imports", f"{c['ratio']:.2f} x", "<= 2 x",
+                      "yes" if c["ratio"] <= 2.0 else "NO")]
+        if "memory" in only:
+            m = results["memory"] = bench_memory(args.quick)
+            rows += [(f"memory: peak RSS, {m['span_h']:g} h at {m['rate_hz']} Hz "
+                      f"({m['wall_s']:.0f} s)", f"{m['peak_rss_mb']:.0f} MB", "< 500 MB",
+                      "yes" if m["below_goal"] else "NO")]
+    print(_table(rows))
+    if "writer" in results:
+        w = results["writer"]
+        print(f"\nwriter settings ({w[0]['messages']} messages, the writer alone; read = "
+              "decompress and split the records):")
+        print(_table([("compression", "chunk", "write s", "read s", "MB")] + [
+            (r["compression"], f"{r['chunk_kib']} KiB", f"{r['write_s']:.2f}",
+             f"{r['read_s']:.2f}", f"{r['mb']:.1f}") for r in w]))
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1, default=str) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
