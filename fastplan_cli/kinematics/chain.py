@@ -149,12 +149,22 @@ def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _chords(center: np.ndarray, Rc: np.ndarray, geometry: Geometry):
-    """Cabin anchors in the site frame (N, K, 3) and the chords to the towers (N, K), m."""
-    A = geometry.anchors
-    anchors = (center[:, None, :] + Rc[:, None, :, 0] * A[None, :, 0, None]
-               + Rc[:, None, :, 1] * A[None, :, 1, None] + Rc[:, None, :, 2] * A[None, :, 2, None])
-    d = geometry.towers[None, :, :] - anchors
-    return anchors, np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2)
+    """Cabin anchors in the site frame, by coordinate (3, N, K), and the chords to the towers
+    (N, K), m; computed coordinate by coordinate on contiguous (N, K) arrays."""
+    A, T = geometry.anchors, geometry.towers
+    anchors = np.empty((3,) + Rc.shape[:-2] + (A.shape[0],))
+    chord2 = 0.0
+    for i in range(3):
+        anchors[i] = (center[:, i, None] + Rc[:, i, 0, None] * A[:, 0] + Rc[:, i, 1, None] * A[:, 1]
+                      + Rc[:, i, 2, None] * A[:, 2])
+        d = T[:, i] - anchors[i]
+        chord2 = chord2 + d * d
+    return anchors, np.sqrt(chord2)
+
+
+def _site_anchors(anchors: np.ndarray) -> np.ndarray:
+    """(N, K, 3) from the (3, N, K) of :func:`_chords`."""
+    return np.ascontiguousarray(np.moveaxis(anchors, 0, -1))
 
 
 def _solve(p: np.ndarray, geometry: Geometry, cabin_rotation: np.ndarray | None):
@@ -193,7 +203,7 @@ def inverse(p: np.ndarray, geometry: Geometry, cabin_rotation: np.ndarray | None
         feed=p, axis=s, cabin_rotation=Rc, ab_rotation=Rab,
         cabin_tilt_azimuth=np.where(st > 0.0, np.arctan2(r23, r13), 0.0),
         cabin_tilt=np.arctan2(st, r33), theta_a=ta, theta_b=tb,
-        control_point=control, cabin_center=center, anchor_points=anchors,
+        control_point=control, cabin_center=center, anchor_points=_site_anchors(anchors),
         cable_lengths=chords)
 
 
