@@ -62,6 +62,9 @@ def integrate(p0, v0, a0, durations, jerks):
     The velocity extremes include interior points where the acceleration crosses zero, so the
     result bounds |v| over the whole profile, not only at the phase boundaries.
     """
+    durations, jerks = np.asarray(durations, dtype=float), np.asarray(jerks, dtype=float)
+    if durations.ndim == 2 and durations.shape[0] <= _SMALL and jerks.shape == durations.shape:
+        return _integrate_small(p0, v0, a0, durations, jerks)
     p = np.asarray(p0, dtype=float) + 0.0 * durations[..., 0]
     v = np.asarray(v0, dtype=float) + 0.0 * durations[..., 0]
     a = np.asarray(a0, dtype=float) + 0.0 * durations[..., 0]
@@ -80,6 +83,46 @@ def integrate(p0, v0, a0, durations, jerks):
         vmin = np.minimum(vmin, np.minimum(vz, v))
         vmax = np.maximum(vmax, np.maximum(vz, v))
     return p, v, a, vmin, vmax
+
+
+_SMALL = 16   # profiles per call below which Python floats beat numpy's per-call overhead
+
+
+def _integrate_small(p0, v0, a0, durations, jerks):
+    """:func:`integrate` for a few profiles (rows), with Python floats: the same operations in
+    the same order, so the same numbers (a search calls it tens of thousands of times with one
+    to eight profiles, where numpy's overhead per operation is most of the cost)."""
+    n = durations.shape[0]
+    p0s, v0s, a0s = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).tolist()
+                     for x in (p0, v0, a0))
+    out = [[], [], [], [], []]
+    for p, v, a, ds, js in zip(p0s, v0s, a0s, durations.tolist(), jerks.tolist()):
+        p, v, a = p + 0.0 * ds[0], v + 0.0 * ds[0], a + 0.0 * ds[0]
+        vmin = vmax = v
+        for t, j in zip(ds, js):
+            vz = v
+            if j != 0.0:
+                tz = -a / j
+                if tz > 0.0 and tz < t:
+                    vz = v - a * a / (2.0 * j)
+            p = p + t * (v + t * (0.5 * a + t * j / 6.0))
+            v = v + t * (a + 0.5 * t * j)
+            a = a + t * j
+            vmin = _minimum(vmin, _minimum(vz, v))
+            vmax = _maximum(vmax, _maximum(vz, v))
+        for lst, x in zip(out, (p, v, a, vmin, vmax)):
+            lst.append(x)
+    return tuple(np.array(x) for x in out)
+
+
+def _minimum(x, y):
+    """``np.minimum`` of two floats (NaN wins; of equal ones the second, as numpy)."""
+    return x if x < y or x != x else y
+
+
+def _maximum(x, y):
+    """``np.maximum`` of two floats (NaN wins; of equal ones the second, as numpy)."""
+    return x if x > y or x != x else y
 
 
 def bisect(f, lo, hi, n_iter: int = 80, ftol=0.0):
