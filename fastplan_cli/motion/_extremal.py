@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fastplan_cli.motion._kernel import _LIMIT_EPS, _T_EPS, integrate, velocity_change
+from fastplan_cli.motion._kernel import (_LIMIT_EPS, _SMALL, _T_EPS, _integrate_row, _maximum,
+                                         _minimum, integrate, velocity_change)
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,8 @@ def family(c: Problem, theta, sg, br):
     frame: P is the final position relative to the start.
     """
     theta = np.asarray(theta, dtype=float)
+    if theta.ndim == 1 and theta.size <= _SMALL:
+        return _family_small(c, theta, sg, br)
     sg = np.asarray(sg, dtype=float) + 0.0 * theta
     br = np.asarray(br, dtype=float) + 0.0 * theta
     v0, a0, v1, a1 = sg * c.v0, sg * c.a0, sg * c.v1, sg * c.a1
@@ -169,3 +172,49 @@ def arc(c: Problem, sg: float) -> Arc:
     p, _, _, vmin, vmax = integrate(0.0, v0, a0, d[None, :], jj[None, :])
     ok = bool(vmin[0] >= -c.V * (1 + _LIMIT_EPS)) and bool(vmax[0] <= c.V * (1 + _LIMIT_EPS))
     return Arc(sg, ok, float(t1 + t2), float(sg * p[0]), d1, j1, d2, j2)
+
+
+def _family_small(c: Problem, theta, sg, br):
+    """:func:`family` (with :func:`tail` and the integration) for a few pushes, with Python
+    floats: the same operations in the same order, so the same numbers. The bracketing
+    searches call it some fifty thousand times per row transition of a map, with one to eight
+    pushes, where numpy's overhead per operation is most of the cost."""
+    n = theta.size
+    sgs, brs = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).tolist() for x in (sg, br))
+    A, J, V = c.A, c.J, c.V
+    eps = _T_EPS * (1.0 + A / J)
+    vlim = V * (1 + _LIMIT_EPS)
+    T, P, valid, D, Jk = [], [], [], [], []
+    for th, sgn, b in zip(theta.tolist(), sgs, brs):
+        v0, a0, v1, a1 = sgn * c.v0, sgn * c.a0, sgn * c.v1, sgn * c.a1
+        tau = _minimum(th, _maximum((A - a0) / J, 0.0))
+        sig = th - tau
+        a_th = a0 + J * tau
+        v_th = v0 + a0 * tau + 0.5 * J * tau * tau + a_th * sig
+        # tail(v_th, a_th, v1, a1, A, J, b)
+        dv = v1 - v_th
+        q = 0.5 * (a_th * a_th + a1 * a1 - 2.0 * J * dv)
+        q_ok = q >= -1e-12 * A * A
+        r = math.sqrt(_maximum(q, 0.0))
+        ap = r if b > 0 else -r
+        deep = b < 0 and (ap < -A or not q_ok)
+        if deep:
+            ap = -A
+            tp = ((a_th * a_th + a1 * a1 - 2.0 * A * A) / (2.0 * J) - dv) / A
+        else:
+            tp = 0.0
+        t0 = (a_th - ap) / J
+        t2 = (a1 - ap) / J
+        ok = (q_ok or deep) and t0 >= -eps and t2 >= -eps and tp >= -eps
+        rest = ([_maximum(t0, 0.0), _maximum(tp, 0.0), _maximum(t2, 0.0)] if ok
+                else [0.0, 0.0, 0.0])
+        d = [tau, sig] + rest
+        jerks = [0.0 + J, 0.0, 0.0 - J, 0.0, 0.0 + J]
+        p, _, _, vmin, vmax = _integrate_row(0.0, v0, a0, d, jerks)
+        T.append(th + (rest[0] + rest[1] + rest[2]))
+        P.append(sgn * p)
+        valid.append(ok and vmin >= -vlim and vmax <= vlim)
+        D.append(d)
+        Jk.append([sgn * x for x in jerks])
+    return (np.array(T), np.array(P), np.array(valid, dtype=bool), np.array(D).reshape(n, 5),
+            np.array(Jk).reshape(n, 5))

@@ -97,22 +97,27 @@ def _integrate_small(p0, v0, a0, durations, jerks):
                      for x in (p0, v0, a0))
     out = [[], [], [], [], []]
     for p, v, a, ds, js in zip(p0s, v0s, a0s, durations.tolist(), jerks.tolist()):
-        p, v, a = p + 0.0 * ds[0], v + 0.0 * ds[0], a + 0.0 * ds[0]
-        vmin = vmax = v
-        for t, j in zip(ds, js):
-            vz = v
-            if j != 0.0:
-                tz = -a / j
-                if tz > 0.0 and tz < t:
-                    vz = v - a * a / (2.0 * j)
-            p = p + t * (v + t * (0.5 * a + t * j / 6.0))
-            v = v + t * (a + 0.5 * t * j)
-            a = a + t * j
-            vmin = _minimum(vmin, _minimum(vz, v))
-            vmax = _maximum(vmax, _maximum(vz, v))
-        for lst, x in zip(out, (p, v, a, vmin, vmax)):
+        for lst, x in zip(out, _integrate_row(p, v, a, ds, js)):
             lst.append(x)
     return tuple(np.array(x) for x in out)
+
+
+def _integrate_row(p, v, a, ds, js):
+    """One profile of :func:`integrate` in Python floats (lists of phase durations, jerks)."""
+    p, v, a = p + 0.0 * ds[0], v + 0.0 * ds[0], a + 0.0 * ds[0]
+    vmin = vmax = v
+    for t, j in zip(ds, js):
+        vz = v
+        if j != 0.0:
+            tz = -a / j
+            if tz > 0.0 and tz < t:
+                vz = v - a * a / (2.0 * j)
+        p = p + t * (v + t * (0.5 * a + t * j / 6.0))
+        v = v + t * (a + 0.5 * t * j)
+        a = a + t * j
+        vmin = _minimum(vmin, _minimum(vz, v))
+        vmax = _maximum(vmax, _maximum(vz, v))
+    return p, v, a, vmin, vmax
 
 
 def _minimum(x, y):

@@ -19,3 +19,22 @@ def test_small_integrate_is_bit_identical_to_numpy(n, monkeypatch):
             ref = K.integrate(p0, v0, a0, d, j)
         for x, y in zip(small, ref):
             assert x.shape == y.shape and np.array_equal(x, y)
+
+
+@pytest.mark.parametrize("n", [1, 3, 8, 16])
+def test_small_family_is_bit_identical_to_numpy(n, monkeypatch):
+    from fastplan_cli.motion import _extremal as E
+    rng = np.random.default_rng(100 + n)
+    for _ in range(300):
+        V, A, J = 10 ** rng.uniform(-2, 0), 10 ** rng.uniform(-3, -1), 10 ** rng.uniform(-4, -1)
+        c = E.Problem(rng.uniform(-V, V), rng.uniform(-A, A), rng.uniform(-V, V),
+                      rng.uniform(-A, A), V, A, J)
+        theta = np.abs(rng.normal(size=n)) * rng.choice([0.0, 1.0, 30.0], size=n)
+        sg = rng.choice([-1.0, 1.0], size=n) if rng.random() < 0.5 else rng.choice([-1.0, 1.0])
+        br = rng.choice([-1.0, 1.0], size=n) if rng.random() < 0.5 else rng.choice([-1.0, 1.0])
+        small = E.family(c, theta, sg, br)
+        with monkeypatch.context() as m:
+            m.setattr(E, "_SMALL", -1)
+            ref = E.family(c, theta, sg, br)
+        for x, y in zip(small, ref):
+            assert x.shape == y.shape and x.dtype == y.dtype and np.array_equal(x, y)
