@@ -26,6 +26,7 @@ PLANNED, UP_TO_DATE, FAILED = "planned", "up-to-date", "failed"
 class Job:
     input: Path
     output: Path
+    start_plan: Path | None = None   # the batch output it chains from (start_from: {plan})
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,52 @@ def discover(inputs: Iterable[Path], out_dir: Path) -> list[Job]:
         raise UsageError(f"no requests ({' or '.join(PATTERNS)}) found in "
                          f"{' '.join(str(i) for i in inputs)}")
     return list(unique.values())
+
+
+def chain_waves(jobs: list[Job]) -> list[list[Job]]:
+    """Order chained requests: a request whose ``start_from: {plan: X.mcap}`` names the plan of
+    another request of the batch (X beside the request, as ``fastplan plan`` would write it, or
+    that request's output under --out-dir) runs in a later wave than it and chains from its
+    output. Requests that cannot be read stay in the first wave (they fail there with their own
+    message). Raises :class:`UsageError` for a cycle."""
+    from .errors import FastplanError
+    from .request import read_request
+    by_sibling: dict[Path, Job] = {}
+    for job in jobs:
+        by_sibling[Path(os.path.abspath(job.input.with_suffix(".mcap")))] = job
+        by_sibling[Path(os.path.abspath(job.output))] = job
+    parent: dict[int, Job] = {}
+    for i, job in enumerate(jobs):
+        try:
+            sf = read_request(job.input).start_from
+        except FastplanError:
+            continue
+        if sf.kind != "plan":
+            continue
+        target = Path(sf.plan)
+        if not target.is_absolute():
+            target = job.input.parent / target
+        up = by_sibling.get(Path(os.path.abspath(target)))
+        if up is not None and up is not job:
+            parent[i] = up
+    index = {id(j): i for i, j in enumerate(jobs)}
+    depth: dict[int, int] = {}
+
+    def level(i: int, seen: tuple = ()) -> int:
+        if i in seen:
+            raise UsageError(f"{jobs[i].input}: its start_from plans form a cycle")
+        if i not in depth:
+            depth[i] = 0 if i not in parent else level(index[id(parent[i])], seen + (i,)) + 1
+        return depth[i]
+
+    waves: list[list[Job]] = []
+    for i, job in enumerate(jobs):
+        d = level(i)
+        while len(waves) <= d:
+            waves.append([])
+        up = parent.get(i)
+        waves[d].append(Job(job.input, job.output, up.output) if up is not None else job)
+    return waves
 
 
 def up_to_date(recorded: dict | None, expected: dict) -> bool:

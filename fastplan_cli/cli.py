@@ -93,7 +93,8 @@ def _check_limits(sp, config, warnings=None):
 
 
 def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float | None,
-             iers_file: Path | None, scene: bool = False) -> dict:
+             iers_file: Path | None, scene: bool = False, start_plan: Path | None = None
+             ) -> dict:
     """Parse, plan, check and write; returns a summary. Raises FastplanError subclasses."""
     from . import planner
     from .mcap_io import Attachment, write_plan
@@ -101,7 +102,7 @@ def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float |
 
     request = read_request(request_path)
     options = planner.Options(config=config, rate_hz=rate_hz, iers=iers_file)
-    plan, res = planner.build_plan(request, options)
+    plan, res = planner.build_plan(request, options, start_plan)
     rule = res.rule
     extra = {"pose_rule": rule.to_dict()} if hasattr(rule, "to_dict") else None
     attachments = [Attachment("request.yaml", "application/yaml", request.raw),
@@ -255,12 +256,19 @@ def batch_cmd(ctx, inputs, out_dir, jobs, as_json, force, config, rate_hz, iers_
         from . import checks, mcap_io, planner, reader, request  # noqa: F401
         out_dir.mkdir(parents=True, exist_ok=True)
         with batch.DirLock(out_dir):
+            # Chained requests (start_from: {plan}) run after the plan they start from.
+            waves = batch.chain_waves(found)
             show_bar = not quiet and sys.stderr.isatty()
+            results = []
             if not show_bar:
-                return batch.run(found, task, workers)
+                for wave in waves:
+                    results += batch.run(wave, task, workers)
+                return results
             with click.progressbar(length=len(found), label="planning", file=sys.stderr,
                                    show_pos=True) as bar:
-                return batch.run(found, task, workers, on_done=lambda r: bar.update(1))
+                for wave in waves:
+                    results += batch.run(wave, task, workers, on_done=lambda r: bar.update(1))
+            return results
 
     results = _guard(ctx, run)
     wall = time.perf_counter() - t0
@@ -293,10 +301,20 @@ def _batch_task(job, force: bool, config: str | None, rate_hz: float | None,
                 expected = {"request_sha256": request.sha256,
                             "config_sha256": res.config.sha256(), "version": __version__,
                             "rate_hz": repr(res.rate_hz)}
+                if job.start_plan is not None:
+                    # A chained plan is up to date only if the plan it starts from still ends
+                    # where it did.
+                    import json as _json
+                    p, angle, t_end = planner.load_end_state(job.start_plan,
+                                                             request.start_from.where)
+                    expected["start_state"] = _json.dumps(
+                        {"position": p.tolist(), "multibeam": angle, "t_ns": t_end},
+                        separators=(",", ":"))
                 if batch.up_to_date(recorded, expected):
                     return batch.Result(str(job.input), str(job.output), batch.UP_TO_DATE,
                                         EXIT_OK, wall_s=time.perf_counter() - t0)
-        summary = run_plan(job.input, job.output, config, rate_hz, iers_file)
+        summary = run_plan(job.input, job.output, config, rate_hz, iers_file,
+                           start_plan=job.start_plan)
     except Exception as exc:  # noqa: BLE001 - mapped to exit codes in one place
         code, lines = error_lines(exc)
         return batch.Result(str(job.input), str(job.output), batch.FAILED, code,

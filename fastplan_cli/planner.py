@@ -154,23 +154,29 @@ def _initial_position(request: Request, cfg: Config, end_state=None):
                 f"{math.degrees(cfg.max_zenith_angle):g} deg")])
         s = astro.direction(sf.az, sf.za)
         return -cfg.focal_surface_radius * np.asarray(s, dtype=float).reshape(3), 0.0, None
-    if end_state is not None:
-        return end_state[0], end_state[1], None
-    from .mcap_io import read_end_state
     path = Path(sf.plan)
-    if not path.is_absolute():
+    if end_state is not None:
+        path = Path(end_state)
+    elif not path.is_absolute():
         path = Path(request.file).parent / path
+    return load_end_state(path, sf.where)
+
+
+def load_end_state(path: Path, where) -> tuple[np.ndarray, float, int]:
+    """(feed position, multibeam angle, last instant) at the end of an earlier plan, which
+    must end at rest."""
+    from .mcap_io import read_end_state
     try:
         p, angle, speed, t_end = read_end_state(path)
     except (OSError, ValueError) as exc:
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise RequestError([sf.where.problem(f"cannot read the earlier plan {str(path)!r}: "
-                                             f"{why}; name an existing fastplan MCAP file")]) \
+        raise RequestError([where.problem(f"cannot read the earlier plan {str(path)!r}: "
+                                          f"{why}; name an existing fastplan MCAP file")]) \
             from None
     if speed > 1e-9:
-        raise RequestError([sf.where.problem(f"the earlier plan {str(path)!r} ends with the feed "
-                                             f"moving at {speed * 1e3:.3f} mm/s; chain only "
-                                             "plans that end at rest")])
+        raise RequestError([where.problem(f"the earlier plan {str(path)!r} ends with the feed "
+                                          f"moving at {speed * 1e3:.3f} mm/s; chain only plans "
+                                          "that end at rest")])
     return p, angle, t_end
 
 
@@ -198,17 +204,19 @@ def _earliest_start(obs, res, eop, pos, angle, rule, t_free: int) -> int:
 
 
 def build_plan(request: Request, options: Options = Options(),
-               end_state: tuple[np.ndarray, float] | None = None) -> tuple[Plan, Resolved]:
+               end_state: Path | None = None) -> tuple[Plan, Resolved]:
     """Plan a request (Fig. 5): for each observation a switch from where the feed rests, a hold
     if there is time to spare, the start segment, the observation, the termination; ``park``
     entries send the feed to the park position. Observations keep their requested start times.
 
-    ``end_state``: (position, multibeam angle) of an earlier plan, for ``start_from: {plan}``.
+    ``end_state``: the earlier plan to chain from for ``start_from: {plan}``, instead of the
+    path the request names (a batch plans it into its --out-dir).
     """
     res = resolve(request, options)
     cfg = res.config
     rule = res.rule
     pos, angle, not_before = _initial_position(request, cfg, end_state)
+    pos0, angle0 = np.asarray(pos, dtype=float).copy(), float(angle)
     segments: list[Segment] = []
     t_free: int | None = None
     prev_name = None
@@ -281,6 +289,9 @@ def build_plan(request: Request, options: Options = Options(),
                                     f"per topic, over the limit of {cfg.max_samples}; lower "
                                     "the rate or raise resources.max_samples in the config")])
     meta = metadata(request, res, first_eop or earth_orientation(request, res, plan.start_ns))
+    if request.start_from.kind == "plan":
+        meta["start_state"] = json.dumps({"position": pos0.tolist(), "multibeam": angle0,
+                                          "t_ns": not_before}, separators=(",", ":"))
     meta["segments_info"] = json.dumps(
         [{"kind": s.kind, "observation": s.observation, **s.info} for s in segments if s.info],
         sort_keys=True, separators=(",", ":"))
