@@ -88,6 +88,8 @@ defaults:
     temperature: 15 degC
     humidity: 0.8
   wavelength: 0.21 m                # radio refraction at 21 cm (ERFA takes micrometres: 210000)
+  # iers_table: finals2000A.all     # optional: UT1-UTC and polar motion (else --iers, else the
+  #                                 # astropy-iers-data table if installed, else 0 with a warning)
 
 # On the vertical through the sphere centre, 10 m above the zenith point of the focal surface,
 # feed level (zero tilt). ASSUMPTION: off the surface so that the switch's line segment is used,

@@ -82,6 +82,7 @@ class Config:
     period_ns: int
     atmosphere: Atmosphere
     wavelength: float           # m
+    iers_table: str | None      # path of a finals2000A file (resolved against the config's)
     park: np.ndarray            # (3,) m
     max_samples: int
     source: str                 # where it came from (bundled name or path)
@@ -117,6 +118,7 @@ class Config:
                            "temperature_c": self.atmosphere.temperature_c,
                            "humidity": self.atmosphere.humidity},
             "wavelength": self.wavelength,
+            "iers_table": self.iers_table,
             "park": self.park.tolist(),
             "max_samples": self.max_samples,
             "frames": "site: origin sphere centre, x east, y north, z up; control_point = "
@@ -193,7 +195,9 @@ CONFIG_SPEC = S.Map({
                          required=SEGMENT_LIMIT_KINDS),
     "defaults": S.Map({"rate": S.Quantity("frequency", positive=True, maximum=1000.0),
                        "atmosphere": _ATMOSPHERE,
-                       "wavelength": S.Quantity("length", positive=True)},
+                       "wavelength": S.Quantity("length", positive=True),
+                       "iers_table": S.String(description="finals2000A file for UT1-UTC and "
+                                              "polar motion, relative to the config file")},
                       required=("rate", "atmosphere", "wavelength")),
     "park_m": S.Vector(3),
     "resources": S.Map({"max_samples": S.Number(integer=True, minimum=1)},
@@ -266,6 +270,8 @@ def config_from_bytes(data: bytes, file: str, source: str) -> Config:
         atmosphere=Atmosphere(atm["pressure"].si, atm["temperature"].si,
                               float(atm["humidity"])),
         wavelength=v["defaults"]["wavelength"].si,
+        iers_table=(str((Path(file).parent / v["defaults"]["iers_table"]))
+                    if "iers_table" in v["defaults"] else None),
         park=np.array(v["park_m"], dtype=float), max_samples=int(v["resources"]["max_samples"]),
         source=source, raw=data)
 

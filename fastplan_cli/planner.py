@@ -91,11 +91,12 @@ def resolve(request: Request, options: Options) -> Resolved:
     if request.dut1_s is not None and request.polar_motion is not None:
         source = "request"
     else:
-        if options.iers is not None:
+        named = options.iers if options.iers is not None else config.iers_table
+        if named is not None:
             try:
-                table = iers.load_finals2000a(options.iers)
+                table = iers.load_finals2000a(named)
             except OSError as exc:
-                raise RequestError([Problem(str(options.iers), 0, 0, "", f"cannot read IERS "
+                raise RequestError([Problem(str(named), 0, 0, "", f"cannot read IERS "
                                             f"table: {exc.strerror}")]) from None
         else:
             table = iers.bundled_astropy_table()
@@ -117,16 +118,17 @@ def resolve(request: Request, options: Options) -> Resolved:
 def earth_orientation(request: Request, res: Resolved, t_ns: int) -> astro.EarthOrientation:
     """UT1-UTC and polar motion at ``t_ns``: request values first, then the table, else 0."""
     dut1, pm = request.dut1_s, request.polar_motion
-    tab = None
+    tab, fallback = None, res.eop_source
     if (dut1 is None or pm is None) and res.eop_table is not None:
         try:
             tab = res.eop_table.orientation_at(t_ns)
-        except iers.EopRangeError:
-            tab = None
+        except iers.EopRangeError as exc:
+            fallback = (f"WARNING: {exc}; UT1-UTC and polar motion taken as 0 (|UT1-UTC| reaches "
+                        "0.9 s, 13 arcsec of hour angle)")
     d = dut1 if dut1 is not None else (tab.dut1_s if tab else 0.0)
     xp, yp = pm if pm is not None else ((tab.xp_rad, tab.yp_rad) if tab else (0.0, 0.0))
     src = "request" if dut1 is not None and pm is not None else \
-        (tab.source if tab else res.eop_source)
+        (tab.source if tab else fallback)
     return astro.EarthOrientation(d, xp, yp, src)
 
 

@@ -108,3 +108,28 @@ def test_optimal_rule_keeps_the_slackest_rope_tighter(tmp_path):
             assert att["pose_distribution"]["rule"] == "optimal" and "pose_rule" in att
             assert math.degrees(d.num("/cable_robot", "cabin_tilt").max()) <= 15.0
     assert mins["optimal"] > mins["fraction"] + 5e3
+
+
+def test_iers_table_named_in_the_config_and_overridden_by_the_flag(tmp_path):
+    from fastplan_cli import iers
+    fixture = Path(__file__).resolve().parent / "astrometry" / "data"
+    text = (ROOT / "configs" / "fast.yaml").read_text()
+    cfg = tmp_path / "iers.yaml"
+    cfg.write_text(text.replace("  # iers_table: finals2000A.all",
+                                f"  iers_table: {fixture / 'finals2000A_predicted.txt'}"))
+    req = tmp_path / "r.yaml"
+    req.write_text(f"version: 1\nconfig: {cfg}\nrate: 1 Hz\nobservations:\n  - name: crab\n"
+                   "    mode: track\n    target: {ra: \"05h34m31.94s\", dec: \"+22d00m52.2s\"}\n"
+                   "    start: 2026-11-15T18:30:00Z\n    duration: 1 min\n")
+    out = tmp_path / "p.mcap"
+    run_plan(req, out, None, None, None)
+    meta = read_plan(out).metadata["fastplan"]
+    assert "finals2000A_predicted.txt" in meta["eop_source"]
+    table = iers.load_finals2000a(fixture / "finals2000A_predicted.txt")
+    first = read_plan(out).times("/feed")[0]
+    want = table.orientation_at(int(first))
+    assert abs(float(meta["dut1_s"]) - want.dut1_s) < 1e-4
+    # --iers beats the config: a table without that date falls back to 0 with a warning.
+    run_plan(req, out, None, None, fixture / "finals2000A_leap2016.txt")
+    meta = read_plan(out).metadata["fastplan"]
+    assert float(meta["dut1_s"]) == 0.0 and "WARNING" in meta["eop_source"]
