@@ -364,6 +364,9 @@ def bench_memory(quick: bool) -> dict:
     return json.loads(r.stdout)
 
 
+WRITER_MESSAGES = 400_000     # about a fifth of the night: 2.6 hours of setpoints
+
+
 def bench_writer(work: Path, plan: Path, repeats: int, limit: int | None) -> list[dict]:
     """Each compression and chunk size writing the same messages (the first ``limit``), and
     the time to read them back (decompress and split the records: the part that depends on
@@ -437,7 +440,7 @@ def main(argv=None) -> int:
                     (f"{key}: setpoints per second", f"{e['setpoints_per_s']:.0f}", "", "")]
             if key == "e2e" and "writer" in only:
                 results["writer"] = bench_writer(work / key, plan, repeats,
-                                                 20_000 if args.quick else None)
+                                                 20_000 if args.quick else WRITER_MESSAGES)
         if "astrometry" in only:
             a = results["astrometry"] = bench_astrometry(args.quick)
             rows += [("astrometry: atco13 / fast path", f"{a['ratio']:.1f} x", ">= 50 x",
