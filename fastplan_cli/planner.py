@@ -388,13 +388,7 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray, rule=None) -> Setpoi
             kinds[i], names[i], limits[i] = seg.kind, seg.observation, seg.limits
     ms = mechanism_states(p, v, a, j, config.geometry, rule)
     pose, cable, ab, omega = ms.pose, ms.cable, ms.ab, ms.cabin_omega
-    # The samples are consecutive points of the plan: warm-start the catenary Newton from a
-    # coarse subset (statics.catenary_statics, stride), as cable_statics would solve it.
-    com = statics.center_of_mass(pose.cabin_center, pose.cabin_rotation, config.cabin_com)
-    st = statics.catenary_statics(pose.anchor_points, config.geometry.towers, com,
-                                  config.cabin_mass,
-                                  statics.Rope(config.cable_linear_density, config.cable_ea),
-                                  g=config.gravity, strict=False, stride=statics.TRAJECTORY_STRIDE)
+    st = cable_statics(pose, config)
     phi, theta, torsion = tilt_torsion_angles(pose.cabin_rotation @ pose.ab_rotation)
     s = pose.axis
     return Setpoints(
@@ -412,12 +406,15 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray, rule=None) -> Setpoi
 
 def cable_statics(pose, config: Config):
     """Catenary statics of the six ropes for the cabin poses (kinematics/statics.py); samples
-    without an equilibrium come back as NaN and fail the tension check."""
+    without an equilibrium come back as NaN and fail the tension check. The samples are
+    consecutive points of the plan, so the Newton solve is warm-started from a coarse subset
+    (``stride``) solved from straight cables."""
     com = statics.center_of_mass(pose.cabin_center, pose.cabin_rotation, config.cabin_com)
     return statics.catenary_statics(pose.anchor_points, config.geometry.towers, com,
                                     config.cabin_mass,
                                     statics.Rope(config.cable_linear_density, config.cable_ea),
-                                    g=config.gravity, strict=False)
+                                    g=config.gravity, strict=False,
+                                    stride=statics.TRAJECTORY_STRIDE)
 
 
 def chunks(plan: Plan, config: Config, size: int = CHUNK_SAMPLES, rule=None):
