@@ -302,7 +302,7 @@ def _sync_time(xa, xb, ya, yb, lx, ly) -> float:
 
 
 def _best_split(xa, xb, ya, yb, lim, shrink: float, lo: float = 1e-3,
-                hi: float = math.pi / 2 - 1e-3, iterations: int = 14) -> tuple[float, float]:
+                hi: float = math.pi / 2 - 1e-3, iterations: int = 10) -> tuple[float, float]:
     """Split of the acceleration and jerk budgets between the axes (angle beta: x gets
     sin beta, y cos beta, so the vector magnitudes stay within the limits) that gives the
     shortest synchronised duration (golden-section search on beta in [lo, hi]); returns
@@ -342,10 +342,10 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
         (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
         if beta is None:
             T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK)
-        elif it < 3:
+        elif it < 2:
             # The target moves little with T: refine the split near the last one.
             T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK, max(1e-3, beta - 0.05),
-                                      min(math.pi / 2 - 1e-3, beta + 0.05), iterations=6)
+                                      min(math.pi / 2 - 1e-3, beta + 0.05), iterations=4)
         else:
             T_new = _sync_time(xa, xb, ya, yb, *_split_limits(lim, beta, SHRINK))
         if not math.isfinite(T_new):
