@@ -1,5 +1,6 @@
-"""Stages of a plan (Yao et al. 2020, Section 3, Fig. 5): observing segments, and the start,
-termination, source-switch (straight line, then focal surface) and hold segments that join them.
+"""Stages of a plan (Yao et al. 2020, Section 3, Fig. 5): the start, termination, source-switch
+(straight line, then focal surface) and hold segments that join the observing segments (which
+observing.py builds).
 
 A stage takes values (positions, paths, limits, the config) and returns :class:`Segment` s whose
 evaluators give the feed's exact state at any instant. Every mechanism that moves with the feed
@@ -328,28 +329,6 @@ def path_feed(path: ChebyshevPath, radius: float):
         return -radius * path.evaluate_s(tau_s)[:, :, :3]
 
     return at
-
-
-def sky_feed(path: ChebyshevPath, radius: float):
-    def feed(t_ns: np.ndarray) -> FeedState:
-        s = -radius * path.evaluate(t_ns)
-        return FeedState(s[0], s[1], s[2], s[3])
-    return feed
-
-
-def observe_track(name: str, target, start_ns: int, end_ns: int, path: ChebyshevPath,
-                  radius: float, multibeam_angle: float) -> Segment:
-    """The observing segment of a track: the feed follows ``-r s(t)`` of the target."""
-    n_ra, n_dec = float(target.ra), float(target.dec)
-
-    def sky(t_ns):
-        n = np.asarray(t_ns).size
-        return np.full(n, n_ra), np.full(n, n_dec)
-
-    return Segment(kind="observe", observation=name, start_ns=start_ns, end_ns=end_ns,
-                   feed=sky_feed(path, radius), multibeam=angle_eval(None, multibeam_angle,
-                                                                      start_ns),
-                   sky=sky, limits="observe")
 
 
 def check_observation(feed: Callable[[np.ndarray], FeedState], start_ns: int, end_ns: int,
