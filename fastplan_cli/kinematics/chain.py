@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rotations import rot_z, tilt_torsion_matrix
+from .rotations import tilt_torsion_matrix
 
 
 @dataclass(frozen=True)
