@@ -100,17 +100,17 @@ def _flatten(messages: list[dict], schema: dict) -> dict:
 _MESSAGE = 0x05
 
 
-def _chunk_messages(f, chunk_indexes):
-    """(channel id, log_time, data) of every message in the file's chunks, in file order.
+def chunk_messages(f, chunk_indexes):
+    """(channel id, log_time, publish_time, data) of every message in the file's chunks, in
+    file order.
 
     The mcap package's reader costs about 30 us a message in pure Python; messages here are
     parsed straight from each decompressed chunk (MCAP spec: opcode u8, length u64, then a
     Message's channel_id u16, sequence u32, log_time u64, publish_time u64, data)."""
     import struct
 
-    import zstandard
     unpack = struct.Struct("<BQ").unpack_from
-    head = struct.Struct("<HIQ").unpack_from
+    head = struct.Struct("<HIQQ").unpack_from
     for ci in sorted(chunk_indexes, key=lambda c: c.chunk_start_offset):
         f.seek(ci.chunk_start_offset)
         record = f.read(ci.chunk_length)
@@ -122,15 +122,19 @@ def _chunk_messages(f, chunk_indexes):
         (size,) = struct.unpack_from("<Q", record, pos)
         body = record[pos + 8:pos + 8 + size]
         if ci.compression == "zstd":
+            import zstandard
             body = zstandard.ZstdDecompressor().decompress(
                 body, max_output_size=ci.uncompressed_size)
+        elif ci.compression == "lz4":
+            import lz4.frame
+            body = lz4.frame.decompress(body)
         pos, end = 0, len(body)
         while pos < end:
             op, length = unpack(body, pos)
             pos += 9
             if op == _MESSAGE:
-                cid, _seq, log_time = head(body, pos)
-                yield cid, log_time, body[pos + 22:pos + length]
+                cid, _seq, log_time, publish_time = head(body, pos)
+                yield cid, log_time, publish_time, body[pos + 22:pos + length]
             pos += length
 
 
@@ -154,14 +158,14 @@ def read_plan(path: Path | str) -> PlanFile:
             library = reader.get_header().library
             summary = reader.get_summary()
             fast = summary is not None and summary.chunk_indexes and all(
-                c.compression in ("zstd", "") for c in summary.chunk_indexes)
+                c.compression in ("zstd", "lz4", "") for c in summary.chunk_indexes)
             if fast:
                 for cid, ch in summary.channels.items():
                     schema = summary.schemas.get(ch.schema_id)
                     raw[ch.topic] = (schema.name if schema else "", [], [])
                     schemas[ch.topic] = orjson.loads(schema.data) if schema and \
                         schema.data else {}
-                for cid, log_time, data in _chunk_messages(f, summary.chunk_indexes):
+                for cid, log_time, _, data in chunk_messages(f, summary.chunk_indexes):
                     entry = raw[summary.channels[cid].topic]
                     entry[1].append(log_time)
                     entry[2].append(data)

@@ -27,12 +27,10 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import io
 import json
 import math
 import os
 import statistics
-import struct
 import subprocess
 import sys
 import tempfile
@@ -209,36 +207,14 @@ def plan_messages(path: Path, batch: int = 50_000):
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
 
     def gen():
-        import lz4.frame
-        import zstandard
-        rec = struct.Struct("<BQ").unpack_from
-        head = struct.Struct("<HIQQ").unpack_from
+        from fastplan_cli.reader import chunk_messages
         out = []
         with open(path, "rb") as f:
-            for ci in chunks:
-                f.seek(ci.chunk_start_offset)
-                record = f.read(ci.chunk_length)
-                pos = 1 + 8 + 8 + 8 + 8 + 4
-                (n,) = struct.unpack_from("<I", record, pos)
-                pos += 4 + n
-                (size,) = struct.unpack_from("<Q", record, pos)
-                body = record[pos + 8:pos + 8 + size]
-                if ci.compression == "zstd":
-                    body = zstandard.ZstdDecompressor().decompress(
-                        body, max_output_size=ci.uncompressed_size)
-                elif ci.compression == "lz4":
-                    body = lz4.frame.decompress(body)
-                pos, end = 0, len(body)
-                while pos < end:
-                    op, length = rec(body, pos)
-                    pos += 9
-                    if op == 0x05:
-                        cid, _seq, log_time, publish_time = head(body, pos)
-                        out.append((cid, log_time, publish_time, body[pos + 22:pos + length]))
-                        if len(out) == batch:
-                            yield out
-                            out = []
-                    pos += length
+            for m in chunk_messages(f, chunks):
+                out.append(m)
+                if len(out) == batch:
+                    yield out
+                    out = []
         if out:
             yield out
     return summary, gen
