@@ -18,23 +18,22 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
+from fastplan_cli.config import load_config
 from fastplan_cli.kinematics import chain, statics
 
-R_FOCAL = 162.15  # m
-CABIN_MASS = 30091.8  # kg
+# Defaults: the bundled configuration (configs/fast.yaml), so the table describes what plans use.
+CFG = load_config("fast")
+R_FOCAL = CFG.focal_surface_radius
+CABIN_MASS = CFG.cabin_mass
+G = CFG.gravity
 
 
 def default_geometry(fraction: float) -> chain.Geometry:
-    ang = np.deg2rad([30, 90, 150, 210, 270, 330])
-    towers = np.stack([300 * np.cos(ang), 300 * np.sin(ang), np.full(6, -30.0)], axis=1)
-    a_ang = np.deg2rad([60, 60, 180, 180, 300, 300])
-    anchors = np.stack([6.5 * np.cos(a_ang), 6.5 * np.sin(a_ang), np.zeros(6)], axis=1)
-    return chain.Geometry(towers=towers, anchors=anchors, ab_offset=np.array([0, 0, -1.5]),
-                          feed_offset=np.array([0.0, 0.0, -3.0]), ab_alpha=0.0,
-                          cabin_fraction=fraction)
+    return replace(CFG.geometry, cabin_fraction=fraction)
 
 
 def feed_positions(za_deg, az_deg):
@@ -48,8 +47,8 @@ def feed_positions(za_deg, az_deg):
 def solve(p, geometry, rope, com_offset):
     pose = chain.inverse(p, geometry)
     com = statics.center_of_mass(pose.cabin_center, pose.cabin_rotation, com_offset)
-    T = statics.straight_tensions(pose.anchor_points, geometry.towers, com, CABIN_MASS)
-    res = statics.catenary_statics(pose.anchor_points, geometry.towers, com, CABIN_MASS, rope)
+    T = statics.straight_tensions(pose.anchor_points, geometry.towers, com, CABIN_MASS, G)
+    res = statics.catenary_statics(pose.anchor_points, geometry.towers, com, CABIN_MASS, rope, G)
     return T, res
 
 
@@ -86,9 +85,9 @@ def benchmark(geometry, rope, com_offset, n=20000, seed=1) -> str:
     pose = chain.inverse(p, geometry)
     com = statics.center_of_mass(pose.cabin_center, pose.cabin_rotation, com_offset)
     t0 = time.perf_counter()
-    T = statics.straight_tensions(pose.anchor_points, geometry.towers, com, CABIN_MASS)
+    T = statics.straight_tensions(pose.anchor_points, geometry.towers, com, CABIN_MASS, G)
     t1 = time.perf_counter()
-    res = statics.catenary_statics(pose.anchor_points, geometry.towers, com, CABIN_MASS, rope)
+    res = statics.catenary_statics(pose.anchor_points, geometry.towers, com, CABIN_MASS, rope, G)
     t2 = time.perf_counter()
     its = np.bincount(res.iterations)
     return (f"{n} random cap poses: straight {1e6 * (t1 - t0) / n:.2f} us/sample, catenary "
@@ -101,23 +100,25 @@ def benchmark(geometry, rope, com_offset, n=20000, seed=1) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="three poses only (for tests)")
-    ap.add_argument("--mass-per-length", type=float, default=10.0, help="rope, kg/m")
-    ap.add_argument("--stiffness", type=float, default=1e8, help="rope EA, N")
-    ap.add_argument("--fraction", type=float, default=0.35, help="cabin tilt / feed tilt")
-    ap.add_argument("--com-z", type=float, default=0.0,
+    ap.add_argument("--mass-per-length", type=float, default=CFG.cable_linear_density,
+                    help="rope, kg/m")
+    ap.add_argument("--stiffness", type=float, default=CFG.cable_ea, help="rope EA, N")
+    ap.add_argument("--fraction", type=float, default=CFG.geometry.cabin_fraction,
+                    help="cabin tilt / feed tilt")
+    ap.add_argument("--com-z", type=float, default=float(CFG.cabin_com[2]),
                     help="centre of mass above the anchor plane, cabin frame, m")
     ap.add_argument("--benchmark", action="store_true", help="time 20000 random poses")
     args = ap.parse_args(argv)
     geometry = default_geometry(args.fraction)
     rope = statics.Rope(mass_per_length=args.mass_per_length, stiffness=args.stiffness)
-    com_offset = np.array([0.0, 0.0, args.com_z])
+    com_offset = np.array([CFG.cabin_com[0], CFG.cabin_com[1], args.com_z])
     if args.quick:
         za, az = [0.0, 20.0, 40.0], [0.0]
     else:
         za, az = [0.0, 10.0, 20.0, 30.0, 40.0], [0.0, 15.0, 30.0, 45.0, 90.0]
     print(f"rope {rope.mass_per_length} kg/m, EA {rope.stiffness:.3g} N; cabin "
           f"{CABIN_MASS} kg, centre of mass {args.com_z} m above the anchor plane; cabin tilt "
-          f"{args.fraction} x feed tilt; g = {statics.G_STANDARD} m/s^2; min/max over the six "
+          f"{args.fraction} x feed tilt; g = {G} m/s^2; min/max over the six "
           "cables (sag and angle: max)")
     print("\n".join(table(za, az, geometry, rope, com_offset)))
     if args.benchmark:

@@ -200,8 +200,10 @@ def test_sag_table_script_runs_quickly():
     rows = [r for r in out.splitlines() if r[:4].strip().isdigit()]
     assert len(rows) == 3
     zenith = rows[0].split("|")
-    assert [float(x) for x in zenith[1].split()] == [123.6, 123.6]  # straight, kN
-    assert [float(x) for x in zenith[2].split()] == [157.1, 157.1]  # catenary at the cabin, kN
+    # The script uses the bundled config, local gravity 9.7866 m/s^2 included (123.6 and
+    # 157.1 kN at standard gravity).
+    assert [float(x) for x in zenith[1].split()] == [123.4, 123.4]  # straight, kN
+    assert [float(x) for x in zenith[2].split()] == [156.8, 156.8]  # catenary at the cabin, kN
 
 
 def test_optimal_cabin_tilt_beats_the_fraction_rule():
