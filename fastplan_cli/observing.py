@@ -24,7 +24,7 @@ from .scans import (SkyLine, astro_target, build_transition, fit_sky, map_rows, 
                     _atco13_dirs)
 from .stages import (OBS_MARGIN_S, _mech, angle_eval, ceil_ns, check_observation, mechanism_peak,
                      path_feed, start_termination)
-from .timeline import NS, AngleState, FeedState, Segment
+from .timeline import NS, AngleState, FeedState, Segment, utc
 
 TRANSITION_MARGIN_S = 120.0    # rows' sky paths are fitted this far beyond their ends
 
@@ -78,7 +78,7 @@ def _za_check(ctx: _Ctx, piece: _Piece):
             f"row {piece.row}" if piece.row is not None else f"the {piece.label} position")
         raise InfeasibleError(
             f"observation {ctx.obs.name!r}: {what} reaches zenith angle "
-            f"{math.degrees(za[k]):.2f} deg at {_utc(int(t[k]))}, beyond the "
+            f"{math.degrees(za[k]):.2f} deg at {utc(int(t[k]))}, beyond the "
             f"{math.degrees(lim):g} deg limit: the observation leaves the workspace partway; "
             f"start it earlier or later, or make it smaller",
             observation=ctx.obs.name, mechanism="feed", quantity="zenith_angle",
@@ -354,11 +354,6 @@ def _stretch_transition(ctx, a, target, lim, T, tr, kind):
                           "within its limits", observation=ctx.obs.name, mechanism=who)
 
 
-def _utc(t_ns: int) -> str:
-    import datetime as dt
-    return dt.datetime.fromtimestamp(t_ns // NS, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-
-
 def check_track_zenith(obs, start_ns: int, end_ns: int, res, eop) -> None:
     """A tracked target beyond the zenith-angle limit at any time of its observation is
     infeasible; say when that day it is within the limit."""
@@ -374,13 +369,13 @@ def check_track_zenith(obs, start_ns: int, end_ns: int, res, eop) -> None:
     windows = astro.windows_within(target, day, day + 86400 * NS, res.site, eop,
                                    res.atmosphere, limit)
     if windows:
-        when = ", ".join(f"{_utc(a)[11:19]} to {_utc(b)[11:19]}" for a, b in windows)
-        hint = f"that day ({_utc(day)[:10]}) it is within the limit from {when} UTC"
+        when = ", ".join(f"{utc(a)[11:19]} to {utc(b)[11:19]}" for a, b in windows)
+        hint = f"that day ({utc(day)[:10]}) it is within the limit from {when} UTC"
     else:
-        hint = f"it never comes within the limit on {_utc(day)[:10]}"
+        hint = f"it never comes within the limit on {utc(day)[:10]}"
     raise InfeasibleError(
         f"observation {obs.name!r}: the target is at zenith angle "
-        f"{math.degrees(zd[k]):.2f} deg at {_utc(int(t[k]))}, beyond the "
+        f"{math.degrees(zd[k]):.2f} deg at {utc(int(t[k]))}, beyond the "
         f"{math.degrees(limit):g} deg limit; {hint}",
         observation=obs.name, mechanism="feed", quantity="zenith_angle",
         value=float(zd[k]), limit=limit)

@@ -7,7 +7,6 @@ Options are resolved once, at the top, with the precedence command-line flags > 
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import math
 from dataclasses import dataclass, replace
@@ -25,7 +24,7 @@ from .kinematics.rotations import tilt_torsion_angles
 from .request import Observation, Request
 from .observing import plan_observation
 from .stages import hold, shift, switch
-from .timeline import NS, Plan, Segment
+from .timeline import NS, Plan, Segment, utc
 
 CHUNK_SAMPLES = 20_000
 LIMIT_SLACK = 1e-9       # relative slack of limit checks on sampled output (float rounding)
@@ -50,11 +49,6 @@ class Resolved:
     eop_source: str
     site: astro.Site
     rule: object            # pose distribution: has cabin_rotation(p)
-
-
-def _utc(t_ns: int) -> str:
-    t = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc)
-    return t.strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
 def resolve(request: Request, options: Options) -> Resolved:
@@ -130,12 +124,6 @@ def earth_orientation(request: Request, res: Resolved, t_ns: int) -> astro.Earth
     src = "request" if dut1 is not None and pm is not None else \
         (tab.source if tab else fallback)
     return astro.EarthOrientation(d, xp, yp, src)
-
-
-def _utc_full(t_ns: int) -> str:
-    t = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc)
-    frac = t_ns % NS
-    return t.strftime("%Y-%m-%dT%H:%M:%S") + (f".{frac:09d}".rstrip("0") if frac else "") + "Z"
 
 
 def _initial_position(request: Request, cfg: Config, end_state=None):
@@ -233,9 +221,10 @@ def build_plan(request: Request, options: Options = Options(),
             depart = t_free if obs.start_ns is None else obs.start_ns
             if depart < t_free:
                 raise InfeasibleError(
-                    f"observation {obs.name!r}: the park starts at {_utc_full(depart)}, before "
-                    f"{prev_name!r} has ended at {_utc_full(t_free)}; start it at "
-                    f"{_utc_full(t_free)} or later, or leave out its start",
+                    f"observation {obs.name!r}: the park starts at "
+                    f"{utc(depart, exact=True)}, before {prev_name!r} has ended at "
+                    f"{utc(t_free, exact=True)}; start it at {utc(t_free, exact=True)} or "
+                    "later, or leave out its start",
                     observation=obs.name)
             if depart > t_free:
                 segments.append(hold(pos, angle, t_free, depart, obs.name))
@@ -258,8 +247,8 @@ def build_plan(request: Request, options: Options = Options(),
                     f"observation {obs.name!r}: the switch from {prev_name!r} takes "
                     f"{need / NS:.1f} s and the start segment "
                     f"{(obs.start_ns - ready) / NS:.1f} s, but {prev_name!r} ends at "
-                    f"{_utc_full(t_free)}, leaving {(obs.start_ns - t_free) / NS:.1f} s; the "
-                    f"earliest start that works is {_utc_full(earliest)}",
+                    f"{utc(t_free, exact=True)}, leaving {(obs.start_ns - t_free) / NS:.1f} s; "
+                    f"the earliest start that works is {utc(earliest, exact=True)}",
                     observation=obs.name, mechanism="schedule", quantity="time",
                     value=(obs.start_ns - t_free) / NS,
                     limit=(need + obs.start_ns - ready) / NS)
@@ -280,8 +269,9 @@ def build_plan(request: Request, options: Options = Options(),
         segments.append(hold(pos, angle, end, last, segments[-1].observation))
     if not_before is not None and segments[0].start_ns < not_before:
         raise InfeasibleError(
-            f"the plan would begin at {_utc_full(segments[0].start_ns)}, before the earlier plan "
-            f"it starts from ends ({_utc_full(not_before)}); start the first observation "
+            f"the plan would begin at {utc(segments[0].start_ns, exact=True)}, before the "
+            f"earlier plan it starts from ends ({utc(not_before, exact=True)}); start the first "
+            "observation "
             f"{(not_before - segments[0].start_ns) / NS:.1f} s later",
             observation=request.observations[0].name)
     plan = Plan(tuple(segments), res.period_ns, {})

@@ -15,6 +15,15 @@ import numpy as np
 NS = 1_000_000_000
 
 
+def utc(t_ns: int, exact: bool = False) -> str:
+    """ISO 8601 UTC text of an instant (whole seconds; ``exact`` adds the nanoseconds that are
+    not zero), for messages."""
+    import datetime as _dt
+    text = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
+    frac = t_ns % NS
+    return text + (f".{frac:09d}".rstrip("0") if exact and frac else "") + "Z"
+
+
 @dataclass(frozen=True)
 class FeedState:
     """Feed phase centre position (m) and its first three derivatives, each (N, 3)."""
