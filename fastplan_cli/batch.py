@@ -187,6 +187,12 @@ def _guarded(task: Callable[[Job], Result], job: Job) -> Result:
                       wall_s=time.perf_counter() - t0)
 
 
+def _single_process():
+    """Pool worker set-up: each plan in one process (the workers already use the cores)."""
+    from . import mcap_io
+    mcap_io.PIPELINE = False
+
+
 def run(jobs: list[Job], task: Callable[[Job], Result], workers: int = 1,
         on_done: Callable[[Result], None] | None = None) -> list[Result]:
     """Run every job, ``workers`` at a time in separate processes (in this process when 1),
@@ -207,7 +213,8 @@ def run(jobs: list[Job], task: Callable[[Job], Result], workers: int = 1,
     # importing it again, which costs about as much as planning a short request.
     method = "fork" if "fork" in mp.get_all_start_methods() else None
     ctx = mp.get_context(method)
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
+                             initializer=_single_process) as pool:
         futures = {pool.submit(_guarded, task, job): i for i, job in enumerate(jobs)}
         for fut in as_completed(futures):
             i = futures[fut]

@@ -111,8 +111,7 @@ def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float |
 
     def check(sp):
         _check_limits(sp, res.config, warnings)
-        if warnings:
-            plan.metadata["warnings"] = "\n".join(warnings)
+        return warnings
 
     write_plan(out, plan, planner.chunks(plan, res.config, rule=rule), plan.metadata,
                attachments, check, geometry=res.config.geometry, scene=scene)

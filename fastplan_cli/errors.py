@@ -14,8 +14,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+def _rebuild(cls, args, state):
+    exc = cls.__new__(cls)
+    Exception.__init__(exc, *args)
+    exc.__dict__.update(state)
+    return exc
+
+
 class FastplanError(Exception):
     """Base class of every error fastplan raises on purpose."""
+
+    def __reduce__(self):
+        # Pickle with every attribute (observation, quantity, problems, ...): the default
+        # would call the class with ``args`` alone, which keyword-only fields do not survive.
+        # Used when a plan's chunks are computed in a second process (mcap_io._in_child).
+        return _rebuild, (type(self), self.args, dict(self.__dict__))
 
 
 @dataclass(frozen=True)

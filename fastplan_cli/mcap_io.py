@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -419,34 +420,165 @@ def frame_messages(sp, geometry, scene: bool) -> list[tuple[int, str, bytes]]:
     return out
 
 
+def _prepared(plan, chunks: Iterable, check, geometry, scene: bool):
+    """Each chunk checked and encoded: (times, topics, messages due at its samples, the
+    warnings so far)."""
+    segs = sorted(((s.start_ns, "/segments", encode_segment(s)) for s in plan.segments),
+                  key=lambda e: e[0])
+    k = 0
+    warnings: list[str] = []
+    for sp in chunks:
+        if check is not None:
+            warnings = list(check(sp) or ())
+        last = int(sp.t_ns[-1])
+        due = []
+        while k < len(segs) and segs[k][0] <= last:
+            due.append(segs[k])
+            k += 1
+        if geometry is not None:
+            due += frame_messages(sp, geometry, scene)
+        yield sp.t_ns, encode_setpoints(sp), due, warnings
+    yield np.zeros(0, dtype=np.int64), [], segs[k:], warnings
+
+
+class RemoteTraceback(Exception):
+    """The traceback of an exception raised in the chunk process (shown with ``--debug``)."""
+
+    def __str__(self):
+        return self.args[0]
+
+
+def _produce(conn, items: Iterable, depth: int = 1):
+    """Chunk process: send each item, pickled, then ``("done", None)``; an exception is sent
+    with its traceback text, and the process ends (a closed pipe means the writer stopped).
+    A sender thread lets the computation run up to ``depth`` items ahead of the pipe."""
+    import pickle
+    import queue
+    import threading
+    import traceback
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    broken = threading.Event()
+
+    def sender():
+        while True:
+            data = q.get()
+            if data is None:
+                return
+            try:
+                conn.send_bytes(data)
+            except OSError:      # the writer stopped: drain so the producer never blocks
+                broken.set()
+
+    thread = threading.Thread(target=sender, name="fastplan-send", daemon=True)
+    thread.start()
+    try:
+        for item in items:
+            if broken.is_set():
+                break
+            q.put(pickle.dumps(("item", item), protocol=pickle.HIGHEST_PROTOCOL))
+        else:
+            q.put(pickle.dumps(("done", None)))
+    except BaseException as exc:   # noqa: BLE001 - handed to the writer, raised there
+        tb = traceback.format_exc()
+        try:
+            payload = pickle.dumps(("error", (exc, tb)))
+        except Exception:          # noqa: BLE001 - an exception that does not pickle
+            payload = pickle.dumps(("error", (RuntimeError(f"{type(exc).__name__}: {exc}"), tb)))
+        q.put(payload)
+    q.put(None)
+    thread.join()
+
+
+def _widen(conn, size: int = 1 << 20):
+    """Ask for a larger pipe buffer (Linux; the default 64 KiB makes a chunk's tens of MB
+    cross in many small steps). Harmless where it is refused."""
+    try:
+        import fcntl
+        fcntl.fcntl(conn.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), size)
+    except (ImportError, OSError, ValueError):
+        pass
+
+
+def _in_child(items: Iterable):
+    """Iterate ``items`` in a forked process, one step ahead of the consumer, so the next
+    chunk is computed, checked and encoded on the second core while this one is written.
+
+    The child inherits the plan by ``fork`` and sends each item through a pipe; it computes
+    at most one item beyond the one in the pipe, so memory stays bounded. The bytes
+    written are the same as in one process (the parent writes every item in order). An
+    exception in the child is raised here at the item where it happened, with the child's
+    traceback as its cause. When the consumer stops early the pipe closes and the child ends."""
+    import multiprocessing as mp
+    import pickle
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    _widen(recv)
+    proc = ctx.Process(target=_produce, args=(send, items), name="fastplan-chunks")
+    for stream in (sys.stdout, sys.stderr):   # the child flushes what it inherits on exit
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    proc.start()
+    send.close()
+    try:
+        while True:
+            try:
+                kind, payload = pickle.loads(recv.recv_bytes())
+            except EOFError:
+                raise RuntimeError(f"the chunk process ended without a result (exit code "
+                                   f"{proc.exitcode})") from None
+            if kind == "item":
+                yield payload
+            elif kind == "error":
+                exc, tb = payload
+                raise exc from RemoteTraceback(tb)
+            else:
+                return
+    finally:
+        recv.close()
+        proc.join(5.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+
+
+# Long plans compute chunks in a second process while the first writes (:func:`_in_child`);
+# below this many samples a fork costs more than it overlaps. ``fastplan batch`` with several
+# workers turns it off (PIPELINE = False): its workers already use every core.
+PIPELINE = True
+PIPELINE_MIN_SAMPLES = 50_000
+
+
+def _pipeline_available() -> bool:
+    import multiprocessing as mp
+    return PIPELINE and "fork" in mp.get_all_start_methods()
+
+
 def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
                attachments: list[Attachment], check=None, geometry=None, scene: bool = False):
     """Write a plan atomically. ``chunks`` yields setpoint chunks in time order; ``check`` is
-    called on each before it is written and may raise to abandon the file. With ``geometry``
-    the Foxglove frames go to ``/tf`` (and with ``scene`` the cables and cabin to ``/scene``)."""
+    called on each before it is written and may raise to abandon the file; it returns the
+    warnings found so far, which go to ``metadata["warnings"]``. With ``geometry``
+    the Foxglove frames go to ``/tf`` (and with ``scene`` the cables and cabin to ``/scene``).
+    Long plans compute the next chunk in a second process while writing this one
+    (:func:`_in_child`)."""
     from . import foxglove
-    segs = sorted(((s.start_ns, "/segments", encode_segment(s)) for s in plan.segments),
-                  key=lambda e: e[0])
-    first, _ = plan.grid()
+    first, n = plan.grid()
+    items = _prepared(plan, chunks, check, geometry, scene)
+    if n >= PIPELINE_MIN_SAMPLES and _pipeline_available():
+        items = _in_child(items)
     with atomic(path) as stream:
         w = PlanWriter(stream)
         if geometry is not None:
             w.register(foxglove.TF_TOPIC, foxglove.FRAME_TRANSFORM_SCHEMA)
             if scene:
                 w.register(foxglove.SCENE_TOPIC, foxglove.SCENE_UPDATE_SCHEMA)
-        k = 0
-        for sp in chunks:
-            if check is not None:
-                check(sp)
-            last = int(sp.t_ns[-1])
-            due = []
-            while k < len(segs) and segs[k][0] <= last:
-                due.append(segs[k])
-                k += 1
-            if geometry is not None:
-                due += frame_messages(sp, geometry, scene)
-            w.write_rows(sp.t_ns, encode_setpoints(sp), due)
-        w.write_rows(np.zeros(0, dtype=np.int64), [], segs[k:])
+        warnings: list[str] = []
+        for t_ns, topics, due, warnings in items:
+            w.write_rows(t_ns, topics, due)
+        if warnings:
+            metadata = {**metadata, "warnings": "\n".join(warnings)}
         w.finish(metadata, attachments, first)
 
 

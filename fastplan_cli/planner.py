@@ -26,7 +26,7 @@ from .observing import plan_observation
 from .stages import hold, shift, switch
 from .timeline import NS, Plan, Segment, utc
 
-CHUNK_SAMPLES = 20_000
+CHUNK_SAMPLES = 10_000
 LIMIT_SLACK = 1e-9       # relative slack of limit checks on sampled output (float rounding)
 
 
@@ -407,8 +407,9 @@ def cable_statics(pose, config: Config):
                                     stride=statics.TRAJECTORY_STRIDE)
 
 
-def chunks(plan: Plan, config: Config, size: int = CHUNK_SAMPLES, rule=None):
-    """Setpoints over the whole sample grid, ``size`` samples at a time."""
+def chunks(plan: Plan, config: Config, size: int | None = None, rule=None):
+    """Setpoints over the whole sample grid, ``size`` (default CHUNK_SAMPLES) at a time."""
+    size = CHUNK_SAMPLES if size is None else size
     first, n = plan.grid()
     for k0 in range(0, n, size):
         k = np.arange(k0, min(n, k0 + size), dtype=np.int64)

@@ -3,8 +3,8 @@
 Plans a day of tracks (by default six 3-hour tracks of sources that transit near the zenith in
 the middle of their track, with about 1.2 h between them, 24 h in all, at 10 Hz: 864 001
 samples per topic) with ``python -m fastplan_cli plan`` in a child process and reports the
-child's peak RSS (``resource.getrusage(RUSAGE_CHILDREN).ru_maxrss``), wall time, samples and file
-size. A single 24 h track is impossible (no source stays within the 40 deg zenith-angle limit
+peak resident memory of its whole process tree (a long plan computes its chunks in a second
+process; see ``measure``), wall time, samples and file size. A single 24 h track is impossible (no source stays within the 40 deg zenith-angle limit
 for a day), hence the several tracks. The planner generates and writes setpoints in chunks of
 ``planner.CHUNK_SAMPLES``, so the peak should not grow with the plan's length; the goal is below
 500 MB.
@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -56,24 +57,65 @@ def request_text(tracks: int, track_s: int, gap_s: int, rate_hz: int) -> str:
     return f"version: 1\nrate: {rate_hz} Hz\nobservations:\n" + "".join(obs)
 
 
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for tid in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{tid}/children") as f:
+                    todo += [int(c) for c in f.read().split()]
+        except OSError:
+            pass
+    return out
+
+
+def _tree_kb(pid: int) -> tuple[int, int]:
+    """Summed resident and proportional set sizes (KiB) of ``pid`` and its descendants now."""
+    rss = pss = 0
+    for p in _descendants(pid):
+        try:
+            with open(f"/proc/{p}/smaps_rollup") as f:
+                for line in f:
+                    if line.startswith("Rss:"):
+                        rss += int(line.split()[1])
+                    elif line.startswith("Pss:"):
+                        pss += int(line.split()[1])
+        except OSError:
+            pass
+    return rss, pss
+
+
 def measure(tracks: int, track_s: int, gap_s: int, rate_hz: int, workdir: Path) -> dict:
     req = workdir / "long.yaml"
     out = workdir / "long.mcap"
     req.write_text(request_text(tracks, track_s, gap_s, rate_hz))
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "fastplan_cli", "plan", str(req), "-o", str(out)],
-                       capture_output=True, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "fastplan_cli", "plan", str(req), "-o",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    tree_rss_kb, tree_pss_kb = 0, 0
+    while proc.poll() is None:
+        rss, pss = _tree_kb(proc.pid)
+        tree_rss_kb, tree_pss_kb = max(tree_rss_kb, rss), max(tree_pss_kb, pss)
+        time.sleep(0.02)
+    stdout, stderr = proc.communicate()
     wall = time.monotonic() - t0
     peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     result = {
         "tracks": tracks, "track_s": track_s, "gap_s": gap_s, "rate_hz": rate_hz,
         "span_h": round((tracks * track_s + (tracks - 1) * gap_s) / 3600, 3),
-        "exit_code": r.returncode, "stderr": r.stderr.strip(),
+        "exit_code": proc.returncode, "stderr": stderr.strip(),
         "wall_s": round(wall, 1),
-        # ru_maxrss is in KiB on Linux; the maximum over children, and this is the only one
-        # that can be larger than the (small) ones before it.
-        "peak_rss_mb": round(max(peak_kb, before) / 1024, 1),
+        # Long plans run their chunk computation in a second process (mcap_io._in_child), so
+        # the figure that counts is the whole process tree: the peak of the summed resident
+        # sizes (sampled every 20 ms; pages the fork shares are counted twice, so this is an
+        # upper bound), and of the summed proportional sizes (shared pages split). ru_maxrss
+        # is the largest single process (KiB on Linux).
+        "peak_rss_mb": round(max(tree_rss_kb, peak_kb, before) / 1024, 1),
+        "peak_pss_mb": round(tree_pss_kb / 1024, 1) if tree_pss_kb else None,
+        "largest_process_rss_mb": round(max(peak_kb, before) / 1024, 1),
         "file_mb": round(out.stat().st_size / 2**20, 1) if out.exists() else None,
     }
     result["below_goal"] = result["peak_rss_mb"] < GOAL_MB
