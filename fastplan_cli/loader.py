@@ -14,6 +14,10 @@ from .errors import Problem, RequestError
 
 MAX_FILE_BYTES = 1 << 20
 MAX_DEPTH = 32   # nesting of mappings and lists; PyYAML's composer recurses once per level
+# libyaml's parser when PyYAML has it (about 10 x faster: the 3 kB config takes 12 ms in pure
+# Python). The tree is the same (same resolver); any problem is reported by re-reading with the
+# pure-Python parser, whose messages and positions the error corpus pins.
+_C_LOADER = getattr(yaml, "CSafeLoader", None)
 _STANDARD_TAGS = {f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null",
                                                       "map", "seq", "timestamp")}
 
@@ -24,27 +28,11 @@ def _mark(file: str, mark, field: str, message: str) -> Problem:
     return Problem(file, line, col, field, message)
 
 
-def load_nodes(data: bytes, file: str) -> yaml.Node:
-    """Decode and compose ``data``; raises :class:`RequestError` with one problem per issue."""
-    if len(data) > MAX_FILE_BYTES:
-        raise RequestError([Problem(file, 0, 0, "", f"file is {len(data)} bytes, over the "
-                                    f"{MAX_FILE_BYTES} byte limit for a request; split it")])
-    if b"\x00" in data:
-        raise RequestError([Problem(file, 0, 0, "", "file is binary (contains NUL bytes), "
-                                    "not a YAML request")])
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise RequestError([Problem(file, line, col, "", "file is not UTF-8 text; save it as "
-                                    "UTF-8")]) from None
-    if text.startswith("\ufeff"):
-        text = text[1:]
+def _compose(text: str, file: str, loader) -> yaml.Node | None:
     problems: list[Problem] = []
     depth = 0
     try:
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        for event in yaml.parse(text, Loader=loader):
             if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
                 depth += 1
                 if depth > MAX_DEPTH:
@@ -68,7 +56,7 @@ def load_nodes(data: bytes, file: str) -> yaml.Node:
                                       "allowed in a request; remove it"))
         if problems:
             raise RequestError(problems)
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=loader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         what = exc.problem or str(exc)
@@ -84,6 +72,50 @@ def load_nodes(data: bytes, file: str) -> yaml.Node:
                                     "in a double-quoted string")]) from None
     except yaml.YAMLError as exc:
         raise RequestError([Problem(file, 0, 0, "", f"YAML error: {exc}")]) from None
+    return node
+
+
+def _plain_style(node):
+    """libyaml marks plain scalars with style '' where PyYAML has None: use None."""
+    todo = [node] if node is not None else []
+    while todo:
+        n = todo.pop()
+        if isinstance(n, yaml.ScalarNode):
+            if n.style == "":
+                n.style = None
+        elif isinstance(n, yaml.MappingNode):
+            for k, v in n.value:
+                todo += (k, v)
+        else:
+            todo += n.value
+    return node
+
+
+def load_nodes(data: bytes, file: str) -> yaml.Node:
+    """Decode and compose ``data``; raises :class:`RequestError` with one problem per issue."""
+    if len(data) > MAX_FILE_BYTES:
+        raise RequestError([Problem(file, 0, 0, "", f"file is {len(data)} bytes, over the "
+                                    f"{MAX_FILE_BYTES} byte limit for a request; split it")])
+    if b"\x00" in data:
+        raise RequestError([Problem(file, 0, 0, "", "file is binary (contains NUL bytes), "
+                                    "not a YAML request")])
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise RequestError([Problem(file, line, col, "", "file is not UTF-8 text; save it as "
+                                    "UTF-8")]) from None
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    node = None
+    if _C_LOADER is not None:
+        try:
+            node = _plain_style(_compose(text, file, _C_LOADER))
+        except RequestError:
+            node = None    # say it exactly as the pure-Python parser does, below
+    if node is None:
+        node = _compose(text, file, yaml.SafeLoader)
     if node is None:
         raise RequestError([Problem(file, 1, 1, "", "file is empty; a request starts with "
                                     "'version: 1' and lists 'observations:'")])
