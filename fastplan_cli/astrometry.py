@@ -55,6 +55,8 @@ import erfa
 import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 
+from ._arrays import unique, unique_inverse
+
 __all__ = [
     "Site",
     "Atmosphere",
@@ -249,7 +251,7 @@ def utc_jd(t_ns) -> tuple[np.ndarray, np.ndarray]:
     days, rem = np.divmod(t, _NS_PER_DAY)
     jd1 = _UNIX_EPOCH_JD + days.astype(np.float64)
     day_s = np.full(days.shape, 86400.0)
-    for d in np.unique(days):
+    for d in unique(days):
         # A leap day is one whose TAI-UTC at the next midnight differs from that at this one.
         step = _tai_utc_s(_UNIX_EPOCH_JD + d + 1.0) - _tai_utc_s(_UNIX_EPOCH_JD + d)
         if step != 0.0:
@@ -586,7 +588,7 @@ def _astrom_per_sample(t_ref_ns: int, half_s: float, t_s: np.ndarray) -> np.ndar
     series = _chebyshev_fit(0.0, half_s, np.concatenate(columns, axis=1))
     t_min = float(t_s.min())
     bins = np.floor((t_s - t_min) / _ASTROM_STEP_S).astype(np.int64)
-    used, index = np.unique(bins, return_inverse=True)
+    used, index = unique_inverse(bins)
     values = series(t_min + (used + 0.5) * _ASTROM_STEP_S)  # (k, bins)
     per_bin = np.zeros(used.shape, dtype=node_astrom.dtype)
     start = 0
@@ -645,9 +647,9 @@ def windows_within(target: Target, day_start_ns: int, day_end_ns: int, site: Sit
         return track.observed(np.asarray(t, dtype=np.int64))[1] - max_zd
 
     n = max(2, int(math.ceil((day_end_ns - day_start_ns) / (step_s * NS_PER_S))) + 1)
-    grid = np.unique(np.linspace(day_start_ns, day_end_ns, n).round().astype(np.int64))
+    grid = unique(np.linspace(day_start_ns, day_end_ns, n).round().astype(np.int64))
     grid = np.concatenate([grid, _extrema(excess, grid)])
-    grid = np.unique(grid)
+    grid = unique(grid)
     e = excess(grid)
     inside = e <= 0.0
     # Bisect every sign change at once.

@@ -15,6 +15,8 @@ from typing import Callable
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
+from ._arrays import unique
+
 NS = 1_000_000_000
 
 
@@ -76,7 +78,7 @@ class ChebyshevPath:
         piece = np.clip(np.searchsorted(self.edges_s, t_s, side="right") - 1, 0,
                         len(self.edges_s) - 2)
         out = np.empty((4, t_s.size, self.coeffs.shape[2]))
-        for p in np.unique(piece):
+        for p in unique(piece):
             sel = piece == p
             mid = 0.5 * (self.edges_s[p] + self.edges_s[p + 1])
             half = 0.5 * (self.edges_s[p + 1] - self.edges_s[p])

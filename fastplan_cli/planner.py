@@ -25,6 +25,7 @@ from .request import Observation, Request
 from .observing import plan_observation
 from .stages import hold, shift, switch
 from .timeline import NS, Plan, Segment, utc
+from ._arrays import unique
 
 CHUNK_SAMPLES = 10_000
 LIMIT_SLACK = 1e-9       # relative slack of limit checks on sampled output (float rounding)
@@ -96,10 +97,11 @@ def resolve(request: Request, options: Options) -> Resolved:
             table = iers.bundled_astropy_table()
             if table is not None:
                 # Name the package version, not its install path, so plans do not depend on
-                # where the environment lives.
-                from importlib.metadata import version
+                # where the environment lives (its __version__: importlib.metadata would add
+                # 12 ms to every start).
+                import astropy_iers_data
                 table = replace(table, source="astropy-iers-data "
-                                f"{version('astropy-iers-data')} finals2000A.all")
+                                f"{astropy_iers_data.__version__} finals2000A.all")
         source = table.source if table is not None else \
             "none: UT1-UTC and polar motion taken as 0 (WARNING: give dut1 and polar_motion " \
             "or an IERS table with --iers; |UT1-UTC| reaches 0.9 s, 13 arcsec of hour angle)"
@@ -365,7 +367,7 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray, rule=None) -> Setpoi
     mb = np.empty((4, n))
     ra, dec = np.full(n, np.nan), np.full(n, np.nan)
     kinds, names, limits = [None] * n, [None] * n, [None] * n
-    for k in np.unique(idx):
+    for k in unique(idx):
         seg = plan.segments[k]
         sel = np.nonzero(idx == k)[0]
         fs = seg.feed(t_ns[sel])

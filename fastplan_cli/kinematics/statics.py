@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import InfeasibleError
 from .catenary import Catenary, end_offsets, end_offsets_jacobian
+from .._arrays import unique
 
 G_STANDARD = 9.80665  # m/s^2
 # catenary_statics(stride=...) for the samples of a plan: one sample in ten solved from the
@@ -294,7 +295,7 @@ def _along(r, towers, com, mass, rope, g, tol, max_iter, max_dip, strict, stride
     """:func:`catenary_statics` of consecutive trajectory samples, warm-started from a coarse
     subset (see its ``stride``)."""
     n = r.shape[0]
-    idx = np.unique(np.append(np.arange(0, n, stride), n - 1))
+    idx = unique(np.append(np.arange(0, n, stride), n - 1))
     kw = dict(tol=tol, max_iter=max_iter)
     coarse = catenary_statics(r[idx], towers, com[idx], mass, rope, g, max_dip=None,
                               strict=False, **kw)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fastplan_cli._arrays import unique
 from fastplan_cli.motion._extremal import Arc, Problem, arc, breakpoints, family, theta_max
 from fastplan_cli.motion._kernel import bisect, integrate, velocity_change
 
@@ -47,12 +48,12 @@ def curves(c: Problem) -> Curves:
     thetas, sgs, brs = [], [], []
     for sg, br in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)):
         tmax = theta_max(c, sg)
-        special = np.unique(np.clip(breakpoints(c, sg) + [tmax], 0.0, tmax))
+        special = unique(np.clip(breakpoints(c, sg) + [tmax], 0.0, tmax))
         # Each window between special pushes gets interior points of its own, so a branch
         # that lives only inside a narrow window is still sampled.
         inner = special[:-1, None] + np.diff(special)[:, None] * np.array([0.25, 0.5, 0.75])
         u = np.linspace(0.0, 1.0, _GRID)
-        g = np.unique(np.concatenate([tmax * u * u, tmax * u, special, inner.ravel()]))
+        g = unique(np.concatenate([tmax * u * u, tmax * u, special, inner.ravel()]))
         thetas.append(g)
         sgs.append(np.full(g.size, sg))
         brs.append(np.full(g.size, br))

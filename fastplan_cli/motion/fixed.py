@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from fastplan_cli.errors import MotionError
+from fastplan_cli._arrays import unique
 from fastplan_cli.motion import _reach
 from fastplan_cli.motion.minimum import AxisPlan, Block, _analyse, _problem, _tol_p
 from fastplan_cli.motion.profile import Limits, Profile, State
@@ -26,7 +27,7 @@ def _blend(e_up: _reach.Extremal, e_lo: _reach.Extremal, lam: float, T: float):
     t_up = np.concatenate([[0.0], np.cumsum(e_up.d)])
     t_lo = np.concatenate([[0.0], np.cumsum(e_lo.d)])
     # Both ends have duration T up to rounding; clamp so the union has no sliver past T.
-    bounds = np.unique(np.clip(np.concatenate([t_up, t_lo, [T]]), 0.0, T))
+    bounds = unique(np.clip(np.concatenate([t_up, t_lo, [T]]), 0.0, T))
     keep = np.concatenate([[True], np.diff(bounds) > 1e-12 * (1.0 + T)])
     bounds = bounds[keep]
     bounds[-1] = T

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from fastplan_cli.errors import MotionError
+from fastplan_cli._arrays import unique
 from fastplan_cli.motion import fixed as _fixed
 from fastplan_cli.motion import minimum as _minimum
 from fastplan_cli.motion.minimum import AxisPlan, Block
@@ -53,7 +54,7 @@ def _family(v0, v1, dp, vc, A, J, T=None):
 
 
 def _roots(f, lo: float, hi: float, special):
-    grid = np.unique(np.concatenate([np.linspace(lo, hi, 801), np.clip(special, lo, hi)]))
+    grid = unique(np.concatenate([np.linspace(lo, hi, 801), np.clip(special, lo, hi)]))
     val = f(grid)
     k = np.nonzero(val[:-1] * val[1:] <= 0.0)[0]
     if k.size == 0:

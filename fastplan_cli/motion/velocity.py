@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from fastplan_cli.errors import MotionError
+from fastplan_cli._arrays import unique
 from fastplan_cli.motion import _reach
 from fastplan_cli.motion._extremal import Problem
 from fastplan_cli.motion._kernel import _LIMIT_EPS, bisect, integrate, velocity_change
@@ -69,7 +70,7 @@ def _trapezoid(c: Problem, T: float):
         gain = 0.5 * (c.a0 + ap) * r1 + ap * tp + 0.5 * (ap + c.a1) * r2
         return gain - dv, r1, tp, r2
 
-    grid = np.unique(np.concatenate([np.linspace(-A, A, 401), [c.a0, c.a1]]))
+    grid = unique(np.concatenate([np.linspace(-A, A, 401), [c.a0, c.a1]]))
     f = parts(grid)[0]
     k = np.nonzero(f[:-1] * f[1:] <= 0.0)[0]
     if k.size == 0:
