@@ -187,13 +187,18 @@ def _field(line: str, cols: tuple[int, int]) -> str:
     return line[cols[0]:cols[1]].strip()
 
 
-def _fixed_width(text: str) -> np.ndarray | None:
+def _fixed_width(text: str | bytes) -> np.ndarray | None:
     """The file as an (N, width) array of bytes when every line has the same length (as IERS
     writes them), else None."""
-    try:
-        data = text.encode("ascii")
-    except UnicodeEncodeError:
-        return None
+    if isinstance(text, bytes):
+        data = text
+        if not data.isascii():
+            return None
+    else:
+        try:
+            data = text.encode("ascii")
+        except UnicodeEncodeError:
+            return None
     width = data.find(b"\n") + 1
     if width < _UT1_B[1] + 1 or len(data) % width or data[-1:] != b"\n":
         return None
@@ -213,7 +218,7 @@ def _numbers(rows: np.ndarray, cols: tuple[int, int]):
     return values, blank
 
 
-def _parse_vectorised(text: str, source: str) -> IersTable | None:
+def _parse_vectorised(text: str | bytes, source: str) -> IersTable | None:
     """:func:`parse_finals2000a` for a well-formed file, column by column with numpy (20 ms for
     the 20 000 rows of finals2000A.all instead of 0.3 s line by line). None when anything is
     unusual, for the line-by-line parser to report it exactly."""
@@ -245,8 +250,9 @@ def _parse_vectorised(text: str, source: str) -> IersTable | None:
                      predicted=rows[:n, _UT1_FLAG] == ord("P"), source=source)
 
 
-def parse_finals2000a(text: str, source: str) -> IersTable:
-    """Parse the text of a finals2000A file; ``source`` names it in messages and reports.
+def parse_finals2000a(text: str | bytes, source: str) -> IersTable:
+    """Parse the text of a finals2000A file (str, or ASCII bytes, which skips a decode of the
+    4 MB file); ``source`` names it in messages and reports.
 
     Raises :class:`~fastplan_cli.errors.RequestError` listing every malformed line (file, line,
     column, field and what was expected).
@@ -254,6 +260,8 @@ def parse_finals2000a(text: str, source: str) -> IersTable:
     table = _parse_vectorised(text, source)
     if table is not None:
         return table
+    if isinstance(text, bytes):
+        text = text.decode("ascii")
     problems: list[Problem] = []
     rows: list[tuple[float, float, float, float, bool]] = []
     empty_after: int | None = None  # line number of the first row without values
@@ -370,5 +378,4 @@ def bundled_astropy_table() -> IersTable | None:
         return None
     if not path.is_file():
         return None
-    return parse_finals2000a(path.read_text(encoding="ascii"),
-                             f"astropy-iers-data finals2000A.all ({path})")
+    return parse_finals2000a(path.read_bytes(), f"astropy-iers-data finals2000A.all ({path})")
