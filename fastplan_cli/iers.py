@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import erfa
@@ -49,6 +49,8 @@ __all__ = [
     "parse_finals2000a",
     "load_finals2000a",
     "bundled_astropy_table",
+    "bundled_astropy_rows",
+    "RowsOnDemand",
 ]
 
 _MJD_UNIX_EPOCH = 40587.0
@@ -371,11 +373,83 @@ def bundled_astropy_table() -> IersTable | None:
     Does not import astropy. The file is as fresh as the installed package: its predictions
     run about a year past the package's release.
     """
+    path = _bundled_path()
+    if path is None:
+        return None
+    return parse_finals2000a(path.read_bytes(), f"astropy-iers-data finals2000A.all ({path})")
+
+
+def _bundled_path():
     try:
         from importlib.resources import files
         path = files("astropy_iers_data") / "data" / "finals2000A.all"
     except ModuleNotFoundError:
         return None
-    if not path.is_file():
+    return path if path.is_file() else None
+
+
+_WINDOW_ROWS = 3   # rows parsed on either side of the day asked for
+
+
+@dataclass(frozen=True, eq=False)
+class RowsOnDemand:
+    """A finals2000A file read only where it is asked: :meth:`orientation_at` parses the few
+    rows around that day, giving the same values as the whole :class:`IersTable` (the same two
+    rows, the same interpolation). The bundled finals2000A.all has 20 000 rows, 20 ms to parse
+    whole on every start, of which a plan needs a handful. Anything unusual near the day (not
+    one row a day, rows without values, the instant outside the file) is handed to the whole
+    table, parsed once, so messages and errors are the whole table's."""
+
+    data: bytes
+    source: str
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def full(self) -> IersTable:
+        table = self._cache.get("full")
+        if table is None:
+            table = self._cache["full"] = parse_finals2000a(self.data, self.source)
+        return table
+
+    def _width(self) -> int | None:
+        if "width" not in self._cache:
+            w = self.data.find(b"\n") + 1
+            ok = w > _UT1_B[1] and len(self.data) % w == 0 and self.data[-1:] == b"\n"
+            self._cache["width"] = w if ok else None
+        return self._cache["width"]
+
+    def _window(self, mjd: float) -> IersTable | None:
+        w = self._width()
+        if w is None or not math.isfinite(mjd):
+            return None
+        n = len(self.data) // w
+        try:
+            first = float(self.data[_MJD[0]:_MJD[1]])
+        except ValueError:
+            return None
+        i = int(math.floor(mjd - first))
+        lo, hi = i - _WINDOW_ROWS, i + _WINDOW_ROWS + 1
+        if lo < 0 or hi > n:
+            return None
+        key = ("rows", lo)
+        if key not in self._cache:
+            table = _parse_vectorised(self.data[lo * w:hi * w], self.source)
+            ok = (table is not None and table.mjd_utc.size == hi - lo
+                  and np.all(np.diff(table.mjd_utc) == 1.0))
+            self._cache[key] = table if ok else None
+        table = self._cache[key]
+        if table is None or not (table.mjd_utc[1] <= mjd < table.mjd_utc[-2]):
+            return None
+        return table
+
+    def orientation_at(self, t_ns: int) -> EarthOrientation:
+        """:meth:`IersTable.orientation_at`, from the rows around ``t_ns``."""
+        table = self._window(unix_ns_to_mjd(t_ns))
+        return (table if table is not None else self.full()).orientation_at(t_ns)
+
+
+def bundled_astropy_rows() -> RowsOnDemand | None:
+    """:func:`bundled_astropy_table`, read on demand (:class:`RowsOnDemand`)."""
+    path = _bundled_path()
+    if path is None:
         return None
-    return parse_finals2000a(path.read_bytes(), f"astropy-iers-data finals2000A.all ({path})")
+    return RowsOnDemand(path.read_bytes(), f"astropy-iers-data finals2000A.all ({path})")

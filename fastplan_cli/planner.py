@@ -46,7 +46,7 @@ class Resolved:
     period_ns: int
     rate_hz: float
     atmosphere: astro.Atmosphere | None
-    eop_table: iers.IersTable | None
+    eop_table: iers.IersTable | iers.RowsOnDemand | None
     eop_source: str
     site: astro.Site
     rule: object            # pose distribution: has cabin_rotation(p)
@@ -94,7 +94,7 @@ def resolve(request: Request, options: Options) -> Resolved:
                 raise RequestError([Problem(str(named), 0, 0, "", f"cannot read IERS "
                                             f"table: {exc.strerror}")]) from None
         else:
-            table = iers.bundled_astropy_table()
+            table = iers.bundled_astropy_rows()     # parsed around the days asked for
             if table is not None:
                 # Name the package version, not its install path, so plans do not depend on
                 # where the environment lives (its __version__: importlib.metadata would add
