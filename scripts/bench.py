@@ -324,14 +324,24 @@ def bench_cold(work: Path, repeats: int) -> dict:
     env["PYTHONPYCACHEPREFIX"] = str(work / "pycache")
     plan = _fastplan() + ["plan", str(req), "-o", str(out), "-q"]
     bare = [sys.executable, "-c", BARE]
+    bare_writer = [sys.executable, "-c", BARE + ", mcap.writer"]
     _run(plan, env)
     _run(bare, env)
-    plan_s, bare_s = [], []
+    _run(bare_writer, env)
+    plan_s, bare_s, import_writer_s, write_s = [], [], [], []
     for _ in range(repeats):
         bare_s.append(_run(bare, env))
         plan_s.append(_run(plan, env))
+        import_writer_s.append(_run(bare_writer, env) - bare_s[-1])
+        write_s.append(floor_write(out, work / "minute-floor.mcap")["seconds"])
     ratio = [p / b for p, b in zip(plan_s, bare_s)]
-    return {"plan_s": _median(plan_s), "bare_s": _median(bare_s), "ratio": _median(ratio)}
+    # What the writer alone costs on top of the bare imports: importing mcap.writer (which
+    # pulls in zstandard, lz4 and importlib.metadata) and writing this plan's messages.
+    writer = [i + w for i, w in zip(import_writer_s, write_s)]
+    return {"plan_s": _median(plan_s), "bare_s": _median(bare_s), "ratio": _median(ratio),
+            "writer_s": _median(writer), "messages": floor_write(out, work / "m.mcap")["messages"],
+            "own_s": _median([p - b - w for p, b, w in zip(plan_s, bare_s, writer)]),
+            "floor_ratio": _median([(b + w) / b for b, w in zip(bare_s, writer)])}
 
 
 def bench_memory(quick: bool) -> dict:
@@ -428,7 +438,13 @@ def main(argv=None) -> int:
             rows += [("cold start: plan of a 1-minute track", f"{c['plan_s']:.2f} s", "", ""),
                      (f"cold start: bare python -c '{BARE}'", f"{c['bare_s']:.2f} s", "", ""),
                      ("cold start: plan / bare imports", f"{c['ratio']:.2f} x", "<= 2 x",
-                      "yes" if c["ratio"] <= 2.0 else "NO")]
+                      "yes" if c["ratio"] <= 2.0 else "NO"),
+                     (f"cold start: the writer alone (import mcap.writer, write the "
+                      f"{c['messages']} messages)", f"{c['writer_s']:.3f} s", "", ""),
+                     ("cold start: (bare + writer alone) / bare imports",
+                      f"{c['floor_ratio']:.2f} x", "", ""),
+                     ("cold start: fastplan's own share (plan - bare - writer)",
+                      f"{c['own_s']:.3f} s", "", "")]
         if "memory" in only:
             m = results["memory"] = bench_memory(args.quick)
             rows += [(f"memory: peak RSS, {m['span_h']:g} h at {m['rate_hz']} Hz "
