@@ -191,6 +191,7 @@ def plan_observation(obs, start_ns: int, res, eop, rule, angle: float) -> Observ
     change_lim = cfg.feed_limits["switch" if obs.mode == "onoff" else "transition"]
     change_kind = "switch_focal" if obs.mode == "onoff" else "transition"
     segments: list[Segment] = []
+    recent: list = []         # the last two transitions, newest first (plan_transition)
     t = start_ns
     mb_paths: list = []
     m_cur = angle
@@ -219,7 +220,8 @@ def plan_observation(obs, start_ns: int, res, eop, rule, angle: float) -> Observ
 
             what = (f"transition to row {piece.row}" if piece.row is not None else
                     f"change to the {piece.label} position")
-            tr, T = plan_transition(a, target, change_lim, r, what, guess)
+            tr, T = plan_transition(a, target, change_lim, r, what, guess, recent)
+            recent = [tr] + recent[:1]
             T, tr, who = _stretch_transition(ctx, a, target, change_lim, T, tr, change_kind)
             # A millisecond of slack keeps the duration reachable once the next piece's path
             # is fitted at its rounded start.

@@ -16,8 +16,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Callable
+from dataclasses import dataclass, replace
+from typing import Callable, Sequence
 
 import erfa
 import numpy as np
@@ -269,6 +269,7 @@ class Transition:
     x: motion.Profile
     y: motion.Profile
     beta: float = math.pi / 4     # split of the budgets (x: sin beta, y: cos beta)
+    shape: tuple | None = None    # _shape() of the problem it solved (plan_transition)
 
     @property
     def duration_s(self) -> float:
@@ -330,19 +331,79 @@ def _best_split(xa, xb, ya, yb, lim, shrink: float, lo: float = 1e-3,
 SHRINK = 0.995   # budget kept back for the gnomonic mapping's own small accelerations
 
 
+def _shape(xa, xb, ya, yb) -> tuple:
+    """The two-axis problem in the plane: displacements, boundary speeds and accelerations."""
+    return (xb.p - xa.p, xa.v, xb.v, xa.a, xb.a), (yb.p - ya.p, ya.v, yb.v, ya.a, yb.a)
+
+
+def _shape_at(start: FeedState, target, r: float, T: float) -> tuple:
+    end = target(T)
+    plane = Plane.through(start.p[0], end.p[0], r)
+    (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
+    return _shape(xa, xb, ya, yb)
+
+
+def _alike(shape: tuple, before: tuple | None, rel: float = 0.02) -> bool:
+    """True if two transition problems differ by at most ``rel`` in each quantity (with
+    floors of 1 mm, 0.1 mm/s, 0.01 mm/s^2), up to the symmetries that leave the best split
+    unchanged: mirroring either axis, and running time backwards (the limits are symmetric).
+    Zigzag rows alternate direction, so the step from one row to the next is the one before
+    run backwards."""
+    if before is None:
+        return False
+    floors = (1e-3, 1e-4, 1e-4, 1e-5, 1e-5)
+
+    def close(a, b):
+        return all(abs(u - v) <= rel * max(abs(u), abs(v)) + f for u, v, f in zip(a, b, floors))
+
+    def mirrored(q):
+        return tuple(-v for v in q)
+
+    def backwards(q):
+        d, v0, v1, a0, a1 = q
+        return (-d, -v1, -v0, a1, a0)
+
+    bx, by = before
+    for x, y in (shape, tuple(backwards(q) for q in shape)):
+        if (close(x, bx) or close(mirrored(x), bx)) and (close(y, by) or close(mirrored(y), by)):
+            return True
+    return False
+
+
 def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim, r: float,
-                    what: str, guess_s: float) -> tuple[Transition, float]:
+                    what: str, guess_s: float, before: Sequence[Transition] = ()
+                    ) -> tuple[Transition, float]:
     """Shortest transition from the feed state ``start`` (arrays of length 1) to the moving
     target ``target(T)`` (the state the next piece has T seconds later) under the feed limits
-    ``lim`` (vector magnitudes). Returns the transition and its duration (s)."""
-    T, beta = guess_s, None
+    ``lim`` (vector magnitudes). Returns the transition and its duration (s).
+
+    ``guess_s`` starts the fixed point over T. ``before``: the latest transitions of the same
+    map, newest first. When this one's problem is alike one of them (:func:`_alike`; the
+    steps between the rows of a map are: a zigzag's every other one), the split is searched
+    only near that one's split and then kept while T converges, about 9 motion solves instead
+    of 20. A problem alike none of them, a split found at the edge of that bracket, or a
+    duration longer than that transition's (the duration has several minima over the split)
+    gets the search over the whole range."""
+    like = next((b for b in before if b.shape is not None
+                 and _alike(_shape_at(start, target, r, b.duration_s), b.shape)), None)
+    beta_guess = like.beta if like is not None else None
+    T, beta = (like.duration_s if like is not None else guess_s), None
+    shape = None
     for it in range(30):
         end = target(T)
         plane = Plane.through(start.p[0], end.p[0], r)
         (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
-        if beta is None:
+        shape = _shape(xa, xb, ya, yb)     # kept from the last iteration, at the final T
+        if beta is None and beta_guess is not None:
+            lo, hi = max(1e-3, beta_guess - 0.05), min(math.pi / 2 - 1e-3, beta_guess + 0.05)
+            T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK, lo, hi, iterations=5)
+            edge = 0.15 * (hi - lo)
+            if (beta - lo < edge and lo > 1e-3) or (hi - beta < edge and hi < math.pi / 2 - 1e-3):
+                # The best split may lie outside the bracket: search the whole range.
+                return plan_transition(start, target, lim, r, what, guess_s)
+        elif beta is None:
             T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK)
-        elif it < 2:
+        elif it < 2 and beta_guess is None:
             # The target moves little with T: refine the split near the last one.
             T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK, max(1e-3, beta - 0.05),
                                       min(math.pi / 2 - 1e-3, beta + 0.05), iterations=4)
@@ -354,7 +415,22 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
             T = T_new
             break
         T = T_new
-    return build_transition(start, target(T), lim, r, T, beta), T
+    if beta_guess is not None and T > like.duration_s * (1 + 2e-3):
+        # Longer than the transition it is alike: the duration has several minima over the
+        # split and another one is better here. Plan it with the search over the whole range.
+        return plan_transition(start, target, lim, r, what, guess_s)
+    for k in range(8):
+        try:
+            tr = build_transition(start, target(T), lim, r, T, beta)
+            break
+        except MotionError:
+            # T came from the end state one iteration before; at the final end state it can
+            # sit just past the edge of a profile family's domain (the minimum of an axis),
+            # where the fixed-duration solve fails. A step up of 1e-12..1e-5 s clears it.
+            if k == 7:
+                raise
+            T += 10.0 ** (k - 12) * (1.0 + T)
+    return replace(tr, shape=shape), T
 
 
 def build_transition(start: FeedState, end: FeedState, lim, r: float, T: float,

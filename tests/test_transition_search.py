@@ -1,0 +1,86 @@
+"""The budget-split search of row transitions (scans.plan_transition) starts near the split of
+an alike transition before it in the same map: fewer motion solves, the same durations."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from fastplan_cli import planner, scans
+from fastplan_cli.request import read_request
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SHAPE = ((0.0, 0.0205, -0.0028, -3.6e-7, -6e-9), (1.0347, 0.0033, -0.00046, 2.2e-6, 3.9e-8))
+
+
+def _mirror(q):
+    return tuple(-v for v in q)
+
+
+def _backwards(q):
+    d, v0, v1, a0, a1 = q
+    return (-d, -v1, -v0, a1, a0)
+
+
+@pytest.mark.parametrize("other", [
+    SHAPE,
+    (_mirror(SHAPE[0]), SHAPE[1]),
+    (SHAPE[0], _mirror(SHAPE[1])),
+    (_backwards(SHAPE[0]), _backwards(SHAPE[1])),
+    (_mirror(_backwards(SHAPE[0])), _mirror(_backwards(SHAPE[1]))),
+    ((0.0, 0.0207, -0.0029, 0.0, 0.0), (1.03, 0.0032, -0.00047, 2.2e-6, 0.0)),   # 1-3 % off
+])
+def test_alike_up_to_symmetry(other):
+    assert scans._alike(other, SHAPE)
+
+
+@pytest.mark.parametrize("other", [
+    ((0.0, 0.025, -0.0028, 0.0, 0.0), SHAPE[1]),               # 20 % faster start
+    (SHAPE[0], (1.2, 0.0033, -0.00046, 0.0, 0.0)),             # a longer step
+    (_backwards(SHAPE[0]), SHAPE[1]),                          # only one axis run backwards
+])
+def test_not_alike(other):
+    assert not scans._alike(other, SHAPE)
+    assert not scans._alike(SHAPE, None)
+
+
+def _request(name, tmp_path):
+    """The example, with eight rows (as in a night's maps) for a map, so that most
+    transitions have an alike one before them."""
+    text = (ROOT / "configs" / "requests" / f"{name}.yaml").read_text()
+    if name == "otf-ra":
+        text = text.replace("rows: 4", "rows: 8")
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text)
+    return path
+
+
+def _transitions(path, monkeypatch, warm: bool):
+    calls = {"n": 0}
+    real = scans._sync_time
+
+    def counted(*a):
+        calls["n"] += 1
+        return real(*a)
+
+    monkeypatch.setattr(scans, "_sync_time", counted)
+    if not warm:
+        monkeypatch.setattr(scans, "_alike", lambda shape, before, rel=0.02: False)
+    plan, _ = planner.build_plan(read_request(path), planner.Options(rate_hz=1))
+    monkeypatch.undo()
+    return [s.duration_s for s in plan.segments if s.kind == "transition"], calls["n"]
+
+
+@pytest.mark.parametrize("name", ["otf-ra", "basketweave"])
+def test_warm_start_solves_less_and_plans_as_short(name, monkeypatch, tmp_path):
+    path = _request(name, tmp_path)
+    warm, n_warm = _transitions(path, monkeypatch, warm=True)
+    cold, n_cold = _transitions(path, monkeypatch, warm=False)
+    assert len(warm) == len(cold) >= 4
+    assert n_warm < 0.8 * n_cold
+    # No transition more than 0.1 % longer than with the search over the whole range (some
+    # are shorter: the duration has several minima over the split).
+    for w, c in zip(warm, cold):
+        assert w <= c * 1.001 + 1e-3
