@@ -9,8 +9,10 @@
 2. Astrometry: ``scripts/bench_astrometry.py`` (fast path against ``erfa.atco13`` per sample).
    Target: at least 50 x faster, within 0.05 arcsec.
 3. Cold start: ``fastplan plan`` of a 1-minute track, process start to exit, against a bare
-   ``python -c "import numpy, erfa, mcap, yaml, click"``. Target: at most 2 x.
-4. Memory: ``scripts/memory_check.py``: peak RSS of a 24-hour plan at 10 Hz. Target < 500 MB.
+   ``python -c "import numpy, erfa, mcap, yaml, click"``. Target: at most 2 x. Also the
+   writer's own share (importing ``mcap.writer``, writing the plan's messages) and the rest.
+4. Memory: ``scripts/memory_check.py``: peak RSS of a 24-hour plan at 10 Hz, summed over its
+   two processes (long plans compute chunks in a second one). Target < 500 MB.
 5. Writer settings: time and size of the night's messages written with no compression, lz4 and
    zstd at several chunk sizes (the writer alone), and the time to read them back.
 
