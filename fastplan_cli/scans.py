@@ -302,17 +302,32 @@ def _sync_time(xa, xb, ya, yb, lx, ly) -> float:
     return motion.common_duration([bx, by], ["x", "y"])[0]
 
 
+SPLIT_GRID = 6   # interior points of the coarse scan before the golden section
+
+
 def _best_split(xa, xb, ya, yb, lim, shrink: float, lo: float = 1e-3,
-                hi: float = math.pi / 2 - 1e-3, iterations: int = 10) -> tuple[float, float]:
+                hi: float = math.pi / 2 - 1e-3, iterations: int = 10,
+                grid: int = 0) -> tuple[float, float]:
     """Split of the acceleration and jerk budgets between the axes (angle beta: x gets
     sin beta, y cos beta, so the vector magnitudes stay within the limits) that gives the
     shortest synchronised duration (golden-section search on beta in [lo, hi]); returns
-    (duration, beta)."""
+    (duration, beta). With ``grid`` > 0 the golden section runs between the neighbours of
+    the best of ``grid`` evenly spaced points: the duration can have several minima over the
+    split (the otf-dec example's first transition: 23.1 s at the minimum the plain golden
+    section finds, 20.7 s at the other)."""
     r = (math.sqrt(5) - 1) / 2
 
     def cost(b):
         return _sync_time(xa, xb, ya, yb, *_split_limits(lim, b, shrink))
 
+    if grid > 0:
+        pts = [lo + (hi - lo) * (k + 1) / (grid + 1) for k in range(grid)]
+        vals = [cost(p) for p in pts]
+        k = min(range(grid), key=lambda i: (vals[i], i))
+        best = (vals[k], pts[k])
+        lo, hi = (pts[k - 1] if k > 0 else lo), (pts[k + 1] if k + 1 < grid else hi)
+        t, b = _best_split(xa, xb, ya, yb, lim, shrink, lo, hi, iterations)
+        return min((t, b), best)
     a, b = lo, hi
     x1, x2 = b - r * (b - a), a + r * (b - a)
     f1, f2 = cost(x1), cost(x2)
@@ -402,8 +417,15 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
                 # The best split may lie outside the bracket: search the whole range.
                 return plan_transition(start, target, lim, r, what, guess_s)
         elif beta is None:
-            T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK)
-        elif it < 2 and beta_guess is None:
+            # A first look (the end state still belongs to the guessed T, so the landscape
+            # over the split is not yet this transition's): the best of a coarse scan.
+            T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK, iterations=0,
+                                      grid=SPLIT_GRID)
+        elif it == 1 and beta_guess is None:
+            # The search over the whole range, at an end state near the final one.
+            T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK, iterations=8,
+                                      grid=SPLIT_GRID)
+        elif it < 3 and beta_guess is None:
             # The target moves little with T: refine the split near the last one.
             T_new, beta = _best_split(xa, xb, ya, yb, lim, SHRINK, max(1e-3, beta - 0.05),
                                       min(math.pi / 2 - 1e-3, beta + 0.05), iterations=4)
@@ -439,7 +461,7 @@ def build_transition(start: FeedState, end: FeedState, lim, r: float, T: float,
     plane = Plane.through(start.p[0], end.p[0], r)
     (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
     if beta is None:
-        beta = _best_split(xa, xb, ya, yb, lim, SHRINK)[1]
+        beta = _best_split(xa, xb, ya, yb, lim, SHRINK, iterations=8, grid=SPLIT_GRID)[1]
     lx, ly = _split_limits(lim, beta, SHRINK)
     bx = motion.reachable_durations(xa, xb, lx, axis="x")
     by = motion.reachable_durations(ya, yb, ly, axis="y")

@@ -84,3 +84,35 @@ def test_warm_start_solves_less_and_plans_as_short(name, monkeypatch, tmp_path):
     # are shorter: the duration has several minima over the split).
     for w, c in zip(warm, cold):
         assert w <= c * 1.001 + 1e-3
+
+
+@pytest.mark.parametrize("name", ["otf-dec", "basketweave"])
+def test_no_split_much_better_than_the_one_found(name, monkeypatch, tmp_path):
+    """At each transition's final end state, a scan of 48 splits over the whole range finds
+    no duration more than 0.1 % shorter than the planned one. (The duration has several
+    minima over the split: a golden section over the whole range, as planned before, gave
+    otf-dec's transitions 23.1 s where 20.7 s is possible.)"""
+    import math
+
+    import numpy as np
+
+    from fastplan_cli import observing
+
+    real = observing.plan_transition
+    found = []
+
+    def planned(start, target, lim, r, what, guess_s, before=()):
+        tr, T = real(start, target, lim, r, what, guess_s, before)
+        end = target(T)
+        plane = scans.Plane.through(start.p[0], end.p[0], r)
+        (xa, ya), (xb, yb) = scans._states2d(plane, start), scans._states2d(plane, end)
+        scan = min(scans._sync_time(xa, xb, ya, yb, *scans._split_limits(lim, b, scans.SHRINK))
+                   for b in np.linspace(1e-3, math.pi / 2 - 1e-3, 48))
+        found.append((T, scan))
+        return tr, T
+
+    monkeypatch.setattr(observing, "plan_transition", planned)
+    planner.build_plan(read_request(_request(name, tmp_path)), planner.Options(rate_hz=1))
+    assert len(found) >= 2
+    for T, scan in found:
+        assert T <= scan * 1.001, (T, scan)
