@@ -551,8 +551,10 @@ PIPELINE_MIN_SAMPLES = 50_000
 
 
 def _pipeline_available() -> bool:
+    """Linux only: fork is the start method there; elsewhere (macOS's system libraries are
+    not fork-safe, Windows has no fork) plans stay in one process."""
     import multiprocessing as mp
-    return PIPELINE and "fork" in mp.get_all_start_methods()
+    return PIPELINE and sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods()
 
 
 def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],

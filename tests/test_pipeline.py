@@ -18,8 +18,8 @@ from fastplan_cli.request import parse_request
 
 from planio import read_plan
 
-pytestmark = pytest.mark.skipif("fork" not in mp.get_all_start_methods(),
-                                reason="the chunk process needs fork")
+pytestmark = pytest.mark.skipif(not mcap_io._pipeline_available(),
+                                reason="the chunk process needs Linux and fork")
 
 REQUEST = b"""version: 1
 config: fast
