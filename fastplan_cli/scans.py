@@ -441,18 +441,7 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
         # Longer than the transition it is alike: the duration has several minima over the
         # split and another one is better here. Plan it with the search over the whole range.
         return plan_transition(start, target, lim, r, what, guess_s)
-    for k in range(8):
-        try:
-            tr = build_transition(start, target(T), lim, r, T, beta)
-            break
-        except MotionError:
-            # T came from the end state one iteration before; at the final end state it can
-            # sit just past the edge of a profile family's domain (the minimum of an axis),
-            # where the fixed-duration solve fails. A step up of 1e-12..1e-5 s clears it.
-            if k == 7:
-                raise
-            T += 10.0 ** (k - 12) * (1.0 + T)
-    return replace(tr, shape=shape), T
+    return replace(build_transition(start, target(T), lim, r, T, beta), shape=shape), T
 
 
 def build_transition(start: FeedState, end: FeedState, lim, r: float, T: float,

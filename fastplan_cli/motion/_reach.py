@@ -61,6 +61,9 @@ def curves(c: Problem) -> Curves:
     sg = np.concatenate(sgs)
     br = np.concatenate(brs)
     T, P, valid, _, _ = family(c, theta, sg, br)
+    theta, sg, br = _with_domain_edges(c, theta, sg, br, valid)
+    if theta.size != T.size:
+        T, P, valid, _, _ = family(c, theta, sg, br)
     seg_ok = (sg[:-1] == sg[1:]) & (br[:-1] == br[1:]) & valid[:-1] & valid[1:]
     d, s, t_star, ok = velocity_change(c.v0, c.a0, c.v1, c.a1, c.A, c.J)
     j = float(s) * c.J * np.array([1.0, 0.0, -1.0])
@@ -68,6 +71,31 @@ def curves(c: Problem) -> Curves:
     star = Extremal(float(p_star[0]), np.asarray(d), j)
     return Curves(c, theta, sg, br, T, P, valid, seg_ok, (arc(c, 1.0), arc(c, -1.0)),
                   float(t_star) if bool(ok) else np.inf, star)
+
+
+_EDGE_STEPS = 48   # bisection steps for a family's domain edge: 2^-48 of a grid interval
+
+
+def _with_domain_edges(c: Problem, theta, sg, br, valid):
+    """The grid with a point added just inside each edge of a family's domain that falls
+    between two grid points. Without it the durations between the edge and the first valid
+    grid point (T rises steeply there) belong to no grid interval, so no profile of such a
+    duration is found although one exists (seen: 9.14-10.36 s of a row transition's axis)."""
+    k = np.nonzero((sg[:-1] == sg[1:]) & (br[:-1] == br[1:]) & (valid[:-1] != valid[1:]))[0]
+    if k.size == 0:
+        return theta, sg, br
+    good_right = valid[k + 1]
+    bad = np.where(good_right, theta[k], theta[k + 1])
+    good = np.where(good_right, theta[k + 1], theta[k])
+    for _ in range(_EDGE_STEPS):
+        mid = 0.5 * (bad + good)
+        ok = family(c, mid, sg[k], br[k])[2]
+        good = np.where(ok, mid, good)
+        bad = np.where(ok, bad, mid)
+    new = (good != theta[k]) & (good != theta[k + 1])
+    at = k[new] + 1
+    return (np.insert(theta, at, good[new]), np.insert(sg, at, sg[k][new]),
+            np.insert(br, at, br[k][new]))
 
 
 def _crossings(values: np.ndarray, level: np.ndarray, seg_ok: np.ndarray):

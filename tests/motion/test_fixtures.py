@@ -150,3 +150,19 @@ def test_bench_quick_runs():
     out = subprocess.run([sys.executable, str(script), "--quick"], capture_output=True,
                          text=True, check=True, timeout=120)
     assert "samples/s" in out.stdout and "time-optimal" in out.stdout
+
+
+def test_durations_just_after_a_family_starts_are_reachable():
+    """A row-transition axis (reversing at about 23 mm/s) whose deep-tail braking family
+    starts between two grid points: before _reach._with_domain_edges, durations from the
+    minimum 9.135 s up to 10.36 s (the first valid grid point) had no lower extremal, so
+    fixed_duration refused 9.338 s although the Block called it reachable."""
+    start = State(-9.137544636124413e-16, 0.02352286460493054, 3.051801488737353e-07)
+    target = State(-1.0033446170484178e-15, -0.02363377672194207, 2.994577445952013e-07)
+    lim = Limits(0.282842712474619, 0.0058121150561006385, 0.0058121150561006385)
+    t_min = min_time(start, target, lim).profile.duration
+    assert t_min == pytest.approx(9.135082090233205, abs=1e-9)
+    for T in (9.14, 9.2, 9.338321012990654, 9.8, 10.3, 10.4):
+        plan = fixed_duration(start, target, lim, T)
+        assert plan.profile.duration == T
+        check_profile(plan.profile, lim, start, target)
