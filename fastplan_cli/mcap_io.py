@@ -489,16 +489,6 @@ def _produce(conn, items: Iterable, depth: int = 1):
     thread.join()
 
 
-def _widen(conn, size: int = 1 << 20):
-    """Ask for a larger pipe buffer (Linux; the default 64 KiB makes a chunk's tens of MB
-    cross in many small steps). Harmless where it is refused."""
-    try:
-        import fcntl
-        fcntl.fcntl(conn.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), size)
-    except (ImportError, OSError, ValueError):
-        pass
-
-
 def _in_child(items: Iterable):
     """Iterate ``items`` in a forked process, one step ahead of the consumer, so the next
     chunk is computed, checked and encoded on the second core while this one is written.
@@ -512,7 +502,6 @@ def _in_child(items: Iterable):
     import pickle
     ctx = mp.get_context("fork")
     recv, send = ctx.Pipe(duplex=False)
-    _widen(recv)
     proc = ctx.Process(target=_produce, args=(send, items), name="fastplan-chunks")
     for stream in (sys.stdout, sys.stderr):   # the child flushes what it inherits on exit
         try:

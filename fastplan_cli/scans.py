@@ -351,11 +351,12 @@ def _shape(xa, xb, ya, yb) -> tuple:
     return (xb.p - xa.p, xa.v, xb.v, xa.a, xb.a), (yb.p - ya.p, ya.v, yb.v, ya.a, yb.a)
 
 
-def _shape_at(start: FeedState, target, r: float, T: float) -> tuple:
-    end = target(T)
+def _axes(start: FeedState, end: FeedState, r: float):
+    """The gnomonic plane through both feed states and their states on its two axes:
+    (plane, xa, xb, ya, yb)."""
     plane = Plane.through(start.p[0], end.p[0], r)
     (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
-    return _shape(xa, xb, ya, yb)
+    return plane, xa, xb, ya, yb
 
 
 def _alike(shape: tuple, before: tuple | None, rel: float = 0.02) -> bool:
@@ -399,15 +400,21 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
     of 20. A problem alike none of them, a split found at the edge of that bracket, or a
     duration longer than that transition's (the duration has several minima over the split)
     gets the search over the whole range."""
+    ends: dict[float, FeedState] = {}
+
+    def end_at(T):       # the target's state T s later, each T evaluated once
+        if T not in ends:
+            ends[T] = target(T)
+        return ends[T]
+
     like = next((b for b in before if b.shape is not None
-                 and _alike(_shape_at(start, target, r, b.duration_s), b.shape)), None)
+                 and _alike(_shape(*_axes(start, end_at(b.duration_s), r)[1:]), b.shape)),
+                None)
     beta_guess = like.beta if like is not None else None
     T, beta = (like.duration_s if like is not None else guess_s), None
     shape = None
     for it in range(30):
-        end = target(T)
-        plane = Plane.through(start.p[0], end.p[0], r)
-        (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
+        _, xa, xb, ya, yb = _axes(start, end_at(T), r)
         shape = _shape(xa, xb, ya, yb)     # kept from the last iteration, at the final T
         if beta is None and beta_guess is not None:
             lo, hi = max(1e-3, beta_guess - 0.05), min(math.pi / 2 - 1e-3, beta_guess + 0.05)
@@ -441,14 +448,13 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
         # Longer than the transition it is alike: the duration has several minima over the
         # split and another one is better here. Plan it with the search over the whole range.
         return plan_transition(start, target, lim, r, what, guess_s)
-    return replace(build_transition(start, target(T), lim, r, T, beta), shape=shape), T
+    return replace(build_transition(start, end_at(T), lim, r, T, beta), shape=shape), T
 
 
 def build_transition(start: FeedState, end: FeedState, lim, r: float, T: float,
                      beta: float | None = None) -> Transition:
     """The transition of exactly ``T`` s between two feed states (arrays of length 1)."""
-    plane = Plane.through(start.p[0], end.p[0], r)
-    (xa, ya), (xb, yb) = _states2d(plane, start), _states2d(plane, end)
+    plane, xa, xb, ya, yb = _axes(start, end, r)
     if beta is None:
         beta = _best_split(xa, xb, ya, yb, lim, SHRINK, iterations=8, grid=SPLIT_GRID)[1]
     lx, ly = _split_limits(lim, beta, SHRINK)

@@ -103,9 +103,7 @@ def test_no_split_much_better_than_the_one_found(name, monkeypatch, tmp_path):
 
     def planned(start, target, lim, r, what, guess_s, before=()):
         tr, T = real(start, target, lim, r, what, guess_s, before)
-        end = target(T)
-        plane = scans.Plane.through(start.p[0], end.p[0], r)
-        (xa, ya), (xb, yb) = scans._states2d(plane, start), scans._states2d(plane, end)
+        _, xa, xb, ya, yb = scans._axes(start, target(T), r)
         scan = min(scans._sync_time(xa, xb, ya, yb, *scans._split_limits(lim, b, scans.SHRINK))
                    for b in np.linspace(1e-3, math.pi / 2 - 1e-3, 48))
         found.append((T, scan))
