@@ -88,6 +88,14 @@ def golden_dump(plan: PlanData, samples: int = 40) -> dict:
     return out
 
 
+TENSION_RTOL = 1e-8
+# Durations found by a search (transitions, stretches, shaped segments) are fixed to about
+# 1e-6 of themselves, and a CPU with other SIMD paths for exp and sin lands elsewhere in that
+# window: 25 us on a 24 s transition. Segment edges and durations are compared to SEARCH_S.
+SEARCH_S = 1e-4
+SHIFTED = ("_deg", ".position.", ".control_point.", ".cabin_center.")
+
+
 def compare(a, b, path="", atol=1e-6, rtol=1e-9) -> list[str]:
     """Differences between two decoded dumps, numbers within atol + rtol |b|."""
     if isinstance(a, dict) and isinstance(b, dict):
@@ -102,7 +110,18 @@ def compare(a, b, path="", atol=1e-6, rtol=1e-9) -> list[str]:
     if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or a is None:
         return [] if a == b else [f"{path}: {a!r} != {b!r}"]
     if isinstance(a, int) and isinstance(b, int) and path.endswith("_ns"):
-        return [] if abs(a - b) <= 1000 else [f"{path}: {a} != {b}"]
+        tol = SEARCH_S * 1e9 if path.startswith(".segments") else 1000
+        return [] if abs(a - b) <= tol else [f"{path}: {a} != {b}"]
+    if path.startswith(".segments") and path.endswith("_s") and isinstance(a, (int, float)):
+        return [] if abs(a - b) <= SEARCH_S else [f"{path}: {a!r} != {b!r}"]
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
-        return [] if abs(a - b) <= atol + rtol * abs(b) else [f"{path}: {a!r} != {b!r}"]
+        # Tensions and what is derived from them come from the catenary solve, converged to
+        # 1e-10 of the cabin's weight in the wrench balance (mechanisms/statics.py): about 1e-9
+        # of a tension, which libm and SIMD builds move by as much.
+        r = max(rtol, TENSION_RTOL) if "tension" in path or "power" in path else rtol
+        # A segment that moves by SEARCH_S moves its samples by its speed times that: 10 um
+        # and 1e-5 deg (a thousandth of the 10 mm and 8 arcsec FAST needs), see SEARCH_S.
+        if any(k in path for k in SHIFTED):
+            atol = max(atol, 1e-5)
+        return [] if abs(a - b) <= atol + r * abs(b) else [f"{path}: {a!r} != {b!r}"]
     return [f"{path}: {a!r} != {b!r}"]

@@ -23,7 +23,7 @@ the shortest positive shaper a linear programme finds for the same attenuation (
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -65,6 +65,7 @@ class Shaper:
 
     t: np.ndarray
     amp: np.ndarray
+    parts: tuple["Shaper", ...] = ()   # the shapers it is the series of (see :func:`series`)
 
     @property
     def duration(self) -> float:
@@ -114,12 +115,14 @@ def zv(f_hz: float, zeta: float) -> Shaper:
 
 
 def series(parts) -> Shaper:
-    """The convolution of shapers (their factors multiply)."""
+    """The convolution of shapers (their factors multiply); it keeps its parts, so that
+    :func:`convolve` can apply them one after the other."""
+    parts = tuple(parts)
     t, amp = np.zeros(1), np.ones(1)
     for p in parts:
         t = (t[:, None] + p.t[None, :]).ravel()
         amp = (amp[:, None] * p.amp[None, :]).ravel()
-    return _merge(t, amp)
+    return replace(_merge(t, amp), parts=tuple(q for p in parts for q in (p.parts or (p,))))
 
 
 def chebyshev_nodes(n: int, lo: float, hi: float) -> np.ndarray:
@@ -170,10 +173,22 @@ def convolve(prof: Profile, shaper: Shaper) -> Profile:
     """The profile ``sum_i amp[i] prof(t - t[i])`` on [0, T + D] (``prof`` continued with zero
     jerk outside [0, T]); it must start with zero acceleration. Every boundary state is
     evaluated directly from the copies (no integration), so the end state is exact to rounding:
-    see :func:`shaped_end`."""
+    see :func:`shaped_end`. A series of shapers is applied part by part (convolution is
+    associative): a series of n two-impulse parts evaluates two copies per boundary n times
+    instead of 2^n copies once."""
     if prof.start.a != 0.0:
         raise MotionError("shaping: the profile must start with zero acceleration",
                           quantity="start.a", value=prof.start.a, limit=0.0)
+    if shaper.t.size == 1:
+        return prof
+    if len(shaper.parts) > 1:
+        for part in shaper.parts:
+            prof = _convolve(prof, part)
+        return prof
+    return _convolve(prof, shaper)
+
+
+def _convolve(prof: Profile, shaper: Shaper) -> Profile:
     if shaper.t.size == 1:
         return prof
     T, D = prof.duration, shaper.duration

@@ -535,8 +535,7 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
                                    who, piece)
 
     def traced(seg, tr_, T_):
-        return vibration.trace(seg, vibration.instants(T_, [tr_.x, tr_.y]), ctx.cfg, ctx.rule,
-                               states=True)
+        return vibration.trace(seg, vibration.instants(T_, [tr_.x, tr_.y]), ctx.cfg, ctx.rule)
 
     split = [tr.beta, False]     # the split found for the last shaper tried
     splits = {}
@@ -556,13 +555,15 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
 
         def finish():
             seg = segment(tr_s, T_s)
-            t_, fs, ms = traced(seg, tr_s, T_s)
-            return None if mechanism_peak(fs, ctx.cfg, ctx.rule, ms)[0].factor > 1.0 else \
-                (seg, t_)
-        return vibration.Built(None, finish)
+            return seg, traced(seg, tr_s, T_s)
+
+        def admit(seg, t_):
+            fs = seg.feed(seg.start_ns + np.round(t_.t * NS).astype(np.int64))
+            return None if mechanism_peak(fs, ctx.cfg, ctx.rule)[0].factor > 1.0 else (seg, t_)
+        return vibration.Built(None, finish, None, admit)
 
     rigid = segment(tr, T)
-    chosen = vibration.choose(vib, (rigid, traced(rigid, tr, T)[0], None), build, excess,
+    chosen = vibration.choose(vib, (rigid, traced(rigid, tr, T), None), build, excess,
                               like[1] if like is not None else None)[0]
     if chosen.candidate.n == 0:
         return T, None, who, (tr.beta, (1.0, 1.0))

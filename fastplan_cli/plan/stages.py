@@ -397,11 +397,11 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
     rigid = (rigid_seg, vibration.trace(rigid_seg, vibration.instants(T, [prof] if prof else []),
                                         config, rule), prof)
 
-    def make(sprof, Ts, swho):
+    def make(sprof, Ts, swho, states=False):
         s = _path_segment(kind, path, sprof, Ts, t0_ns, m0, m1, config, observation,
                           {**info, "limited_by": swho, "duration_s": Ts, "rigid_s": T,
                            "rigid_limited_by": who})
-        return s, vibration.trace(s, vibration.instants(Ts, [sprof]), config, rule, states=True)
+        return s, vibration.trace(s, vibration.instants(Ts, [sprof]), config, rule, states)
 
     def at(Tt, S):
         return shaping.convolve(motion.fixed_duration(
@@ -418,17 +418,17 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
         else:
             sprof, base = shaping.convolve(prof, S), prof
 
-        def finish():
-            s, (tr, fs, ms) = make(sprof, sprof.duration, "vibration")
-            peak, _ = mechanism_peak(fs, config, rule, ms)
+        def admit(s, tr):
+            fs = s.feed(s.start_ns + np.round(tr.t * NS).astype(np.int64))
+            peak, _ = mechanism_peak(fs, config, rule)
             if peak.factor <= 1.0:
                 return s, tr
             Ts, swho = _stretch(sprof.duration * peak.factor, peak.mechanism,
                                 lambda Tt, u: _path_state(path, at(Tt, S), Tt, u), config, rule,
                                 observation, f"shaped {kind} move")
-            s, (tr, _, _) = make(at(Ts, S), Ts, swho)
-            return s, tr
-        return vibration.Built(sprof, finish, base)
+            return make(at(Ts, S), Ts, swho)
+        return vibration.Built(sprof, lambda: make(sprof, sprof.duration, "vibration"), base,
+                               admit)
 
     chosen = vibration.choose(budget.model, rigid, build, budget.excess)[0]
     return replace(chosen.segment, trace=chosen.trace)
@@ -680,7 +680,7 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
         s = _warp_segment(kind, P, sprof, edge_ns, edge_tau, m, observation,
                           {**info, "limited_by": swho, "duration_s": Ts, "rigid_s": T,
                            "rigid_limited_by": who}, config)
-        return s, vibration.trace(s, vibration.instants(Ts, [sprof]), config, rule, states=True)
+        return s, vibration.trace(s, vibration.instants(Ts, [sprof]), config, rule)
 
     def build(cand):
         S = budget.model.shaper(cand)
@@ -693,17 +693,16 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
         def at(Tt):
             return sprof if Tt == sprof.duration else shaping.convolve(warp(Tt - S.duration), S)
 
-        def finish():
-            s, (tr, fs, ms) = make(sprof, "vibration")
-            peak, _ = mechanism_peak(fs, config, rule, ms)
+        def admit(s, tr):
+            fs = s.feed(s.start_ns + np.round(tr.t * NS).astype(np.int64))
+            peak, _ = mechanism_peak(fs, config, rule)
             if peak.factor <= 1.0:
                 return s, tr
             Ts, swho = _stretch(sprof.duration * peak.factor, peak.mechanism, evaluate(at),
                                 config, rule, observation, f"shaped {kind} segment",
                                 max_s=0.5 * OBS_MARGIN_S)
-            s, (tr, _, _) = make(at(Ts), swho)
-            return s, tr
-        return vibration.Built(sprof, finish, base)
+            return make(at(Ts), swho)
+        return vibration.Built(sprof, lambda: make(sprof, "vibration"), base, admit)
 
     rigid = (seg, vibration.trace(seg, vibration.instants(T, [prof]), config, rule), prof)
     chosen = budget.choose(rigid, build, f"the {kind} segment of {observation!r}")

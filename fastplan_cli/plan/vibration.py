@@ -51,6 +51,11 @@ ENVELOPE_EVERY = 4         # ... on every 4th frequency of the band (61 of 241)
 CHUNK_POINTS = 2000        # trace points per block of :func:`along`
 MAX_ZV = 8                 # longest shaper considered: 8 ZV shapers (about 26 s)
 MISS_CAP = 4.0             # choose: largest correction of the predictions by a failed build
+# choose: the search gives up when the last STALL_AFTER candidates judged on their traces
+# bring the best residual down by less than STALL_GAIN (what is left is a part shaping cannot
+# remove, e.g. a cruise across the back-illumination ramp; the caller tries a slower motion).
+STALL_AFTER = 3
+STALL_GAIN = 0.03
 SCALES = tuple(1.0 + 0.05 * k for k in range(11))    # shorter variants of each (1.0-1.5)
 
 
@@ -270,12 +275,16 @@ class Shaped:
 @dataclass(frozen=True)
 class Built:
     """A candidate's shaped motion before its trace is taken: ``profile``, the profile whose
-    acceleration dominates the cabin's (path parameter, time warp; None if there is none), and
-    ``finish()``, which makes the segment and its trace (None if it cannot be made)."""
+    acceleration dominates the cabin's (path parameter, time warp; None if there is none),
+    ``finish()``, which makes the segment and its kinematic trace (None if it cannot be made),
+    and ``admit(segment, trace)``, which checks the segment against every mechanism limit (with
+    the config's masses: the ropes' statics, which cost more than the trace) and returns it,
+    a stretched version of it with its trace, or None if none is admissible."""
 
     profile: Profile | None
     finish: Callable[[], "tuple[Segment, Trace] | None"]
     rigid: Profile | None = None   # the profile ``profile`` convolves (its phasor is cheaper)
+    admit: Callable[[Segment, Trace], "tuple[Segment, Trace] | None"] | None = None
 
 
 def _predicted(model: Model, z0: np.ndarray, r0: np.ndarray | None, built: Built,
@@ -307,9 +316,11 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     budget (<= 1 meets it) when the segment lasts ``duration_s`` and adds state ``z``.
     Candidates are tried in order of duration; one whose predicted residual misses the budget
     is skipped before its trace is taken (first by the shaper's factor alone, then by
-    :func:`_predicted`); one whose trace is taken is judged on it. ``hint``: a candidate to
+    :func:`_predicted`); one whose trace is taken is judged on it, and checked against the
+    mechanism limits (``Built.admit``) only once it meets the budget. ``hint``: a candidate to
     try first (what an alike segment before took), kept if it meets the budget. Raises
-    NoShaper when none meets the budget."""
+    NoShaper when none meets the budget, or once the last STALL_AFTER judged bring the best
+    excess down by less than STALL_GAIN (stronger shapers would not remove what is left)."""
     seg0, tr0, p0 = rigid
     z0 = contribution(tr0, model)
     first = Shaped(seg0, replace(tr0, z=z0), z0, model.candidates[0])
@@ -317,15 +328,31 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     if e0 <= 1.0:
         return first, first
     best = None
+
+    def judged(b: Built, cand: Candidate):
+        """The candidate's excess and its shaped segment (None if it cannot be made), the
+        mechanism limits checked only once it meets its budget (a stretch is judged again)."""
+        made = b.finish()
+        if made is None:
+            return None
+        seg, tr = made
+        z = contribution(tr, model)
+        e = excess(seg.duration_s, z)
+        if e <= 1.0 and b.admit is not None:
+            ok = b.admit(seg, tr)
+            if ok is None:
+                return None
+            if ok[0] is not seg:
+                seg, tr = ok
+                z = contribution(tr, model)
+                e = excess(seg.duration_s, z)
+        return e, Shaped(seg, replace(tr, z=z), z, cand)
+
     if hint is not None and hint.n > 0:
         b = build(hint)
-        made = b.finish() if b is not None else None
-        if made is not None:
-            z = contribution(made[1], model)
-            e = excess(made[0].duration_s, z)
-            best = (e, Shaped(made[0], replace(made[1], z=z), z, hint))
-            if e <= 1.0:
-                return best[1], first
+        best = judged(b, hint) if b is not None else None
+        if best is not None and best[0] <= 1.0:
+            return best[1], first
     r0 = None if p0 is None else shaping.phasor(p0, model.band)
     # Every candidate's residual predicted at once by its factor alone (excess takes a
     # leading candidate axis), then how much worse than predicted the last one built turned
@@ -333,6 +360,7 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     durations = np.array([c.duration_s for c in model.candidates[1:]])
     guesses = excess(seg0.duration_s + durations, model.factors[1:, :, None] * z0[None])
     miss = 1.0
+    tried: list[float] = []     # the excess of each candidate judged on its trace, in order
     for cand, f, guess in zip(model.candidates[1:], model.factors[1:], guesses):
         if guess * miss > 1.0 or cand == hint:
             continue
@@ -343,16 +371,18 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
         if excess(T, _predicted(model, z0, r0, b, f)) * (miss if b.profile is None else 1.0) \
                 > 1.0:
             continue
-        made = b.finish()
-        if made is None:
+        got = judged(b, cand)
+        if got is None:
             continue
-        seg, tr = made
-        z = contribution(tr, model)
-        e = excess(seg.duration_s, z)
+        e = got[0]
         if best is None or e < best[0]:
-            best = (e, Shaped(seg, replace(tr, z=z), z, cand))
+            best = got
         if e <= 1.0:
-            return best[1], first
+            return got[1], first
+        tried.append(e)
+        if len(tried) > STALL_AFTER and \
+                min(tried[-STALL_AFTER:]) > (1.0 - STALL_GAIN) * min(tried[:-STALL_AFTER]):
+            break
         if guess > 0:
             # (capped: a part shaping cannot remove must not rule out every stronger shaper)
             miss = min(MISS_CAP, max(miss, e / guess))
