@@ -24,7 +24,7 @@ from ..sky.scans import (SkyLine, _alike, astro_target, build_transition, fit_sk
                          nearest_equivalent, offset, place_at, plan_shaped_transition,
                          plan_transition, position_angle_frame, settle_duration, _atco13_dirs)
 from .stages import (MARGIN, OBS_MARGIN_S, _mech, angle_eval, ceil_ns, check_observation,
-                     check_slot, mechanism_peak, path_feed, start_termination)
+                     check_slot, mechanism_peak, path_feed, start_termination, Stretch)
 from . import vibration
 from .timeline import NS, AngleState, FeedState, Segment, utc
 from ..input.request import AUTO
@@ -628,7 +628,7 @@ def _stalled(factor: float, previous: float | None) -> bool:
 
 def _stretch_transition(ctx, a, target, lim, T, tr, kind):
     """Stretch a transition until the derived mechanisms fit (the target moves meanwhile)."""
-    who, prev = "feed", None
+    who, prev, search = "feed", None, Stretch()
     for _ in range(30):
         # The two axes' phase boundaries too, and just after them: where one axis has switched
         # its jerk and the other not yet (phases of milliseconds), the derived mechanisms take
@@ -645,11 +645,14 @@ def _stretch_transition(ctx, a, target, lim, T, tr, kind):
                 f"{math.degrees(value):.3f} deg, beyond its range of {math.degrees(limit):g} deg",
                 observation=ctx.obs.name, mechanism=mech, quantity=qty, value=value,
                 limit=limit)
-        if peak.factor <= 1.0 or _stalled(peak.factor, prev):
+        if search.best is None and _stalled(peak.factor, prev):
             return T, tr, who
-        who, prev = peak.mechanism, peak.factor
-        T = settle_duration(a, target, lim, ctx.r, tr.beta, T * max(peak.factor, 1.0005),
-                            what=kind)
+        if peak.factor > 1.0:
+            who, prev = peak.mechanism, peak.factor
+        nxt = search.step(T, peak.factor, (T, tr, who))
+        if nxt is None:
+            return search.best_at
+        T = settle_duration(a, target, lim, ctx.r, tr.beta, nxt, what=kind)
         tr = build_transition(a, target(T), lim, ctx.r, T, tr.beta)
     raise InfeasibleError(f"observation {ctx.obs.name!r}: no {kind} duration keeps the {who} "
                           "within its limits", observation=ctx.obs.name, mechanism=who)

@@ -214,11 +214,60 @@ def _grid(T: float) -> np.ndarray:
     return np.linspace(0.0, T, n)
 
 
+class Stretch:
+    """The search for the smallest duration at which a peak meets its limit, to STRETCH_TOL.
+
+    ``step(T, factor)`` takes the factor a peak asks of duration ``T`` (Peak.factor: > 1 too
+    short) and returns the next duration to try, or None when the search is done (``best``
+    then holds the duration, ``best_at`` what the caller kept for it). Before a duration is
+    found that meets the limits, a peak that scaled as its power of 1/T would be met at
+    ``T * factor``; one that scales more weakly (a cabin rotation that follows the sky path as
+    well as the move) would take many such steps, so the exponent is measured from the last
+    two steps (secant in log-log) and the step aimed SECANT_AIM of the way with it, at most
+    ``factor`` to the power 1 / MIN_EXPONENT. Once a step lands past the limit with room to
+    spare, the bracket between the longest failing and the shortest meeting duration is
+    halved (geometrically) until it is within STRETCH_TOL."""
+
+    def __init__(self):
+        self.fail: tuple[float, float] | None = None   # longest failing (T, factor)
+        self.best: float | None = None                  # shortest meeting T
+        self.best_at = None
+
+    def step(self, T: float, factor: float, keep=None) -> float | None:
+        if factor <= 1.0:
+            if self.best is None or T < self.best:
+                self.best, self.best_at = T, keep
+        else:
+            before, self.fail = self.fail, (T, factor)
+            if self.best is None:
+                return T * self._growth(T, factor, before)
+        lo = self.fail[0] if self.fail is not None else None
+        if lo is None or self.best <= lo * (1.0 + STRETCH_TOL):
+            return None
+        return math.sqrt(lo * self.best)
+
+    @staticmethod
+    def _growth(T, factor, before) -> float:
+        step = max(factor, 1.0005)
+        if before is not None:
+            T1, f1 = before
+            if T > T1 and f1 > factor > 1.0:
+                c = max(math.log(f1 / factor) / math.log(T / T1), MIN_EXPONENT)
+                if c < 1.0:
+                    step = max(step, math.exp(SECANT_AIM * math.log(factor) / c))
+        return step
+
+
+MIN_EXPONENT = 0.1
+SECANT_AIM = 0.8
+STRETCH_TOL = 0.005
+
+
 def _stretch(T0: float, first_limiter: str, evaluate: Callable[[float, np.ndarray], FeedState],
              config: Config, rule, observation: str, what: str, max_s: float = math.inf):
     """Smallest duration >= T0 (within 0.5 %) at which every derived mechanism is within its
     limits; returns (T, limiting mechanism). Refuses durations beyond ``max_s``."""
-    T, who = T0, first_limiter
+    T, who, search = T0, first_limiter, Stretch()
     for _ in range(40):
         if T > max_s:
             raise InfeasibleError(
@@ -233,9 +282,11 @@ def _stretch(T0: float, first_limiter: str, evaluate: Callable[[float, np.ndarra
                 f"observation {observation!r}: the {what} takes the {mech} {qty} to "
                 f"{math.degrees(value):.3f} deg, beyond its range of {math.degrees(limit):g} deg",
                 observation=observation, mechanism=mech, quantity=qty, value=value, limit=limit)
-        if peak.factor <= 1.0:
-            return T, who
-        T, who = T * max(peak.factor, 1.0005), peak.mechanism
+        if peak.factor > 1.0:
+            who = peak.mechanism
+        T = search.step(T, peak.factor, who)
+        if T is None:
+            return search.best, search.best_at
     raise InfeasibleError(f"observation {observation!r}: no duration of the {what} keeps the "
                           f"{who} within its limits", observation=observation, mechanism=who)
 
