@@ -34,7 +34,7 @@ def _backwards(q):
     ((0.0, 0.0207, -0.0029, 0.0, 0.0), (1.03, 0.0032, -0.00047, 2.2e-6, 0.0)),   # 1-3 % off
 ])
 def test_alike_up_to_symmetry(other):
-    assert scans._alike(other, SHAPE)
+    assert scans.alike(other, SHAPE)
 
 
 @pytest.mark.parametrize("other", [
@@ -43,8 +43,8 @@ def test_alike_up_to_symmetry(other):
     (_backwards(SHAPE[0]), SHAPE[1]),                          # only one axis run backwards
 ])
 def test_not_alike(other):
-    assert not scans._alike(other, SHAPE)
-    assert not scans._alike(SHAPE, None)
+    assert not scans.alike(other, SHAPE)
+    assert not scans.alike(SHAPE, None)
 
 
 def _request(name, tmp_path):
@@ -84,7 +84,7 @@ def _transitions(path, monkeypatch, warm: bool):
     monkeypatch.setattr(scans, "_sync_time", counted)
     monkeypatch.setattr(observing, "_stretch_transition", stretch)
     if not warm:
-        monkeypatch.setattr(scans, "_alike", lambda shape, before, rel=0.02: False)
+        monkeypatch.setattr(scans, "alike", lambda shape, before, rel=0.02, backwards=True: False)
     plan, _ = planner.build_plan(read_request(path), planner.Options(rate_hz=1))
     monkeypatch.undo()
     return [s.duration_s for s in plan.segments if s.kind == "transition"], calls["n"]
@@ -128,6 +128,41 @@ def test_no_split_much_better_than_the_one_found(name, monkeypatch, tmp_path):
 
     monkeypatch.setattr(observing, "plan_transition", planned)
     planner.build_plan(read_request(_request(name, tmp_path)), planner.Options(rate_hz=1))
-    assert len(found) >= 2
+    # (otf-dec's second transition takes the first's solution: test_repeated_changes_...)
+    assert len(found) >= 1
     for T, scan in found:
         assert T <= scan * 1.001, (T, scan)
+
+
+def test_time_reversed_problems_are_alike_only_when_asked():
+    back = (_backwards(SHAPE[0]), _backwards(SHAPE[1]))
+    assert scans.alike(back, SHAPE)
+    assert not scans.alike(back, SHAPE, backwards=False)
+    assert scans.alike((_mirror(SHAPE[0]), SHAPE[1]), SHAPE, backwards=False)
+
+
+@pytest.mark.parametrize("vibration", ["off", "on"])
+def test_repeated_changes_reuse_one_solution(vibration, monkeypatch, tmp_path):
+    """An on/off of six cycles: its eleven changes alternate between two problems; each is
+    searched once (plan_transition), the rest take its solution (observing._reused) and get
+    its duration to the nanosecond. Fails when every change is searched."""
+    from fastplan_cli.plan import observing
+
+    text = (ROOT / "configs/requests/onoff.yaml").read_text().replace("cycles: 2", "cycles: 6")
+    if vibration == "off":
+        text = text.replace("config: fast", "config: fast\nvibration: off")
+    path = tmp_path / "onoff6.yaml"
+    path.write_text(text)
+    real, searched = observing.plan_transition, []
+
+    def counted(*a, **k):
+        searched.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(observing, "plan_transition", counted)
+    plan, _ = planner.build_plan(read_request(path), planner.Options(rate_hz=1))
+    changes = [s for s in plan.segments if s.kind == "switch_focal"][1:]   # after the switch
+    assert len(changes) == 11
+    assert len(searched) <= 3
+    slots = [s.end_ns - s.start_ns for s in changes]
+    assert len(set(slots[0::2])) == 1 and len(set(slots[1::2])) == 1, slots

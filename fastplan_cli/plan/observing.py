@@ -20,9 +20,10 @@ from ..errors import InfeasibleError, MotionError
 from ..mechanisms import chain
 from ..sky.paths import ChebyshevPath
 from ..sky import beams
-from ..sky.scans import (SkyLine, _alike, astro_target, build_transition, fit_sky, map_rows,
+from ..sky.scans import (SkyLine, alike, astro_target, build_transition, fit_sky, map_rows,
                          nearest_equivalent, offset, place_at, plan_shaped_transition,
-                         plan_transition, position_angle_frame, settle_duration, _atco13_dirs)
+                         plan_transition, position_angle_frame, problem_shape, settle_duration,
+                         _atco13_dirs)
 from .stages import (MARGIN, OBS_MARGIN_S, _mech, angle_eval, ceil_ns, check_observation,
                      check_slot, mechanism_peak, path_feed, start_termination, Stretch)
 from . import vibration
@@ -317,15 +318,96 @@ SLOT_SLACK_S = 1e-3    # a transition's slot is this much longer than the durati
 SLOT_ATTEMPTS = 3
 
 
+@dataclass(frozen=True)
+class _Solved:
+    """A change as planned, for the next ones of the same problem (:func:`_reused`): its
+    problem (scans.problem_shape at its slot's end), slot, split, shaper and gain, the feed
+    limits it was planned with, what set its duration and its rigid duration."""
+
+    shape: tuple
+    slot_ns: int
+    beta: float
+    shaper: object
+    gain: tuple
+    lim: object
+    who: str
+    rigid_s: float
+
+
+REUSE_REL = 0.01     # problems this close (scans.alike) take the same solution
+REUSED = 2           # how many solved changes are kept: a zigzag's alike step is two back
+REUSE_LONGER = (1.0, 1.0005, 1.002)   # the slot of a reused solution, and a little longer
+
+
+def _sampled(tr, T: float) -> FeedState:
+    """A transition's feed states on the grid its limit checks use: every 0.25 s, the two
+    axes' phase boundaries and just after them (where one axis has switched its jerk and the
+    other not yet, phases of milliseconds, the derived mechanisms take values that a regular
+    grid misses and a setpoint on a whole second can hit)."""
+    edges = np.concatenate([tr.x.t, tr.y.t])
+    u = np.union1d(np.linspace(0.0, T, max(50, int(T / 0.25) + 1)),
+                   np.clip(np.concatenate([edges, edges + 1e-6]), 0.0, T))
+    return tr.state(u)
+
+
+def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _Piece,
+            dur_ns: int, line_at, last: bool, m_cur: float, mb_prev, kind: str, judge):
+    """The change planned with the solution of an earlier one of the same problem (the
+    steps of a zigzag map two rows apart, the repeated on/off changes): the same slot, split,
+    shaper and gain, if that meets this change's own end state exactly, keeps every
+    mechanism within its limits on the limit-check grid and (``judge``) meets this change's
+    vibration budget; else None. Identical problems so get identical durations, and a
+    change costs one build instead of its searches."""
+    for s in solved:
+        if not alike(problem_shape(a, target(s.slot_ns / NS), ctx.r), s.shape, REUSE_REL,
+                     backwards=False):
+            continue
+        for longer in REUSE_LONGER:
+            # (a problem 0.1 % off may need a few ms more than the slot it is alike)
+            t = t_end + int(math.ceil(s.slot_ns * longer))
+            T = (t - t_end) / NS
+            seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, False, last, m_cur)
+            try:
+                built = build_transition(a, seg.feed(np.array([t])), s.lim, ctx.r, T, s.beta,
+                                         s.shaper, s.gain)
+                break
+            except MotionError:
+                continue
+        else:
+            continue
+        peak, ranges = mechanism_peak(_sampled(built, T), ctx.cfg, ctx.rule)
+        # (the output check bounds every peak at the limit itself, stages.MARGIN below it
+        # is the searches' own room)
+        if ranges or peak.factor * MARGIN > 1.0:
+            continue
+        mb = None
+        if ctx.frame:
+            mb = motion.fixed_duration(_mb_state(mb_prev, t_end), _mb_state(mp, t),
+                                       _mech(ctx.cfg.multibeam), T, axis="multibeam").profile
+        change = _transition_segment(ctx, built, t_end, t, kind, mb, m_cur, s.who, piece)
+        tinfo = {"duration_s": T, "limited_by": s.who}
+        if judge is not None:
+            if not judge(change, built):
+                continue
+            change = replace(change, info={**change.info, "rigid_s": s.rigid_s})
+            tinfo["rigid_s"] = s.rigid_s
+        return change, seg, mp, m_end, tinfo
+    return None
+
+
 def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: bool,
-          m_cur: float, mb_prev, recent: list, shape=None):
+          m_cur: float, mb_prev, recent: list, shape=None, solved: list | None = None,
+          judge=None):
     """The transition (or on/off change) from the end of ``prev`` to ``piece``, and the piece
     placed after it. The slot is fixed first, then the transition is built to exactly that
     length towards the piece's own start state; if that cannot be met (the slot's rounding
     or the re-fitted path moved the end state off the reachable set), the duration is settled
     again at the slot and the slot moved, so the profile and its slot always agree.
     ``shape(a, target, tr, T, who, lim, kind, t_end, what)``, with a vibration model, shapes
-    the rigid transition (:func:`_shaped_change`)."""
+    the rigid transition (:func:`_shaped_change`), and ``judge(segment, transition)`` says
+    whether a change meets its vibration budget. ``solved``: the last changes of this
+    observation as planned (:class:`_Solved`, newest first), whose solutions are tried
+    first (:func:`_reused`) and which this one joins."""
     obs, cfg, r = ctx.obs, ctx.cfg, ctx.r
     change_lim = cfg.feed_limits["switch" if obs.mode == "onoff" else "transition"]
     kind = "switch_focal" if obs.mode == "onoff" else "transition"
@@ -337,6 +419,11 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
 
     what = (f"transition to row {piece.row}" if piece.row is not None else
             f"change to the {piece.label} position")
+    if solved:
+        got = _reused(ctx, solved, a, target, t_end, piece, dur_ns, line_at, last, m_cur,
+                      mb_prev, kind, judge)
+        if got is not None:
+            return got
     tr, T = plan_transition(a, target, change_lim, r, what, 5.0, recent)
     recent[:] = [tr] + recent[:1]
     T, tr, who = _stretch_transition(ctx, a, target, change_lim, T, tr, kind)
@@ -372,6 +459,9 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
         if shape is not None:
             change = replace(change, info={**change.info, "rigid_s": rigid_T})
             tinfo["rigid_s"] = rigid_T
+        if solved is not None:
+            solved[:] = [_Solved(problem_shape(a, seg.feed(np.array([t])), r), t - t_end, beta,
+                                 shaper, gain, lim, who, rigid_T)] + solved[:REUSED - 1]
         return change, seg, mp, m_end, tinfo
     raise InfeasibleError(f"observation {obs.name!r}: the {what} could not be fitted to a "
                           f"slot after {SLOT_ATTEMPTS} attempts", observation=obs.name,
@@ -396,6 +486,7 @@ def plan_observation(obs, start_ns: int, res, eop, rule, angle: float) -> Observ
     vib = res.vibration
     start, known = None, None
     shaped_memo: list = []    # the last two shaped changes (_shape_change)
+    solved: list = []         # the last changes as planned (_reused)
     for i, piece in enumerate(pieces):
         dur_s, line_at = _timing(ctx, piece, None if rows is None else rows[i])
         dur_ns = round(dur_s * NS)
@@ -403,17 +494,25 @@ def plan_observation(obs, start_ns: int, res, eop, rule, angle: float) -> Observ
         if i == 0:
             seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, True, last, m_cur)
         else:
-            shape = None
+            shape = judge = None
             if vib is not None:
                 def shape(a, target, tr, T, who, lim, kind, t_end, what, known=known, i=i,
                           dur_s=dur_s, piece=piece):
                     return _shaped_change(ctx, known, a, target, tr, T, who, lim, kind, t_end,
                                           piece, start_ns, what, dur_s, len(pieces) - 1 - i,
                                           shaped_memo, recent)
+
+                def judge(change, built, known=known, i=i, dur_s=dur_s):
+                    excess = _change_excess(ctx, known, (change.start_ns - start_ns) / NS,
+                                            dur_s, len(pieces) - 1 - i)
+                    T = change.duration_s
+                    tr_ = vibration.trace(change, vibration.instants(T, [built.x, built.y]),
+                                          cfg, rule)
+                    return excess(T, vibration.contribution(tr_, vib)) <= 1.0
             change, seg, mp, m_end, tinfo = _join(ctx, segments[-1], piece, dur_ns, line_at,
                                                   last, m_cur,
                                                   mb_paths[-1] if mb_paths else None, recent,
-                                                  shape)
+                                                  shape, solved, judge)
             segments.append(change)
             info["transitions"].append({"after": i - 1, **tinfo})
             if vib is not None:
@@ -506,6 +605,21 @@ def _shaped_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kin
                     f"the {what} of {ctx.obs.name!r}", exc, ctx.obs.name) from None
 
 
+def _change_excess(ctx: _Ctx, known, since_s: float, piece_s: float, later: int):
+    """The budget of a change starting ``since_s`` after the observation's first data
+    (:func:`_shape_change`): ``excess(duration_s, z)``, <= 1 within it."""
+    vib = ctx.res.vibration
+
+    def excess(Tt, z):
+        allowed = vib.limit - ctx.pre_budget * vib.decay_factor(since_s + Tt)
+        rho = vib.decay_factor(piece_s + Tt)
+        cap = allowed * (1.0 - rho) / (1.0 - rho ** (later + 1))
+        return np.maximum(
+            vibration.worst_ratio(vib.residual(vib.decay(known.z, Tt) + z), allowed),
+            vibration.worst_ratio(vib.residual(z), cap))
+    return excess
+
+
 def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind: str,
                   t_end: int, piece: _Piece, data_ns: int, what: str, piece_s: float,
                   later: int, memo: list):
@@ -516,19 +630,11 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
     in the worst phase, decaying over pieces of ``piece_s`` s, stay within the limit (without
     that a map of short rows runs out of room: 1 - rho^(m+1) over 1 - rho of the limit).
     ``memo``: the last two shaped changes of this observation, (problem shape, candidate,
-    split, gain), newest first; one alike this change's rigid problem (scans._alike: a map's
+    split, gain), newest first; one alike this change's rigid problem (scans.alike: a map's
     rows are) has its candidate tried first, at its split and gain. Returns (duration, shaper
     or None, what set the duration, (budget split, gain on the deviation's limits))."""
     vib = ctx.res.vibration
-    since = (t_end - data_ns) / NS
-
-    def excess(Tt, z):
-        allowed = vib.limit - ctx.pre_budget * vib.decay_factor(since + Tt)
-        rho = vib.decay_factor(piece_s + Tt)
-        cap = allowed * (1.0 - rho) / (1.0 - rho ** (later + 1))
-        return np.maximum(
-            vibration.worst_ratio(vib.residual(vib.decay(known.z, Tt) + z), allowed),
-            vibration.worst_ratio(vib.residual(z), cap))
+    excess = _change_excess(ctx, known, (t_end - data_ns) / NS, piece_s, later)
 
     def segment(tr_, T_):
         return _transition_segment(ctx, tr_, t_end, t_end + ceil_ns(T_), kind, None, ctx.angle,
@@ -539,7 +645,7 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
 
     split = [tr.beta, False]     # the split found for the last shaper tried
     splits = {}
-    like = next((m for m in memo if tr.shape is not None and _alike(tr.shape, m[0])), None)
+    like = next((m for m in memo if tr.shape is not None and alike(tr.shape, m[0])), None)
 
     def build(cand):
         S = vib.shaper(cand)
@@ -630,14 +736,7 @@ def _stretch_transition(ctx, a, target, lim, T, tr, kind):
     """Stretch a transition until the derived mechanisms fit (the target moves meanwhile)."""
     who, prev, search = "feed", None, Stretch()
     for _ in range(30):
-        # The two axes' phase boundaries too, and just after them: where one axis has switched
-        # its jerk and the other not yet (phases of milliseconds), the derived mechanisms take
-        # values that a regular grid misses and a setpoint on a whole second can hit.
-        edges = np.concatenate([tr.x.t, tr.y.t])
-        u = np.union1d(np.linspace(0.0, T, max(50, int(T / 0.25) + 1)),
-                       np.clip(np.concatenate([edges, edges + 1e-6]), 0.0, T))
-        fs = tr.state(u)
-        peak, ranges = mechanism_peak(fs, ctx.cfg, ctx.rule)
+        peak, ranges = mechanism_peak(_sampled(tr, T), ctx.cfg, ctx.rule)
         if ranges:
             mech, qty, value, limit = ranges[0]
             raise InfeasibleError(

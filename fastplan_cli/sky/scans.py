@@ -354,12 +354,20 @@ def _axes(start: FeedState, end: FeedState, r: float):
     return plane, xa, xb, ya, yb
 
 
-def _alike(shape: tuple, before: tuple | None, rel: float = 0.02) -> bool:
+def problem_shape(start: FeedState, end: FeedState, r: float) -> tuple:
+    """The two-axis problem of a transition between two feed states, as :func:`alike`
+    compares them."""
+    return _shape(*_axes(start, end, r)[1:])
+
+
+def alike(shape: tuple, before: tuple | None, rel: float = 0.02,
+          backwards: bool = True) -> bool:
     """True if two transition problems differ by at most ``rel`` in each quantity (with
     floors of 1 mm, 0.1 mm/s, 0.01 mm/s^2), up to the symmetries that leave the best split
-    unchanged: mirroring either axis, and running time backwards (the limits are symmetric).
-    Zigzag rows alternate direction, so the step from one row to the next is the one before
-    run backwards."""
+    unchanged: mirroring either axis, and (with ``backwards``) running time backwards (the
+    limits are symmetric). Zigzag rows alternate direction, so the step from one row to the
+    next is the one before run backwards. Mirroring leaves every solution the same up to
+    sign, shaped ones too; running backwards does not (a shaper acts on what follows)."""
     if before is None:
         return False
     floors = (1e-3, 1e-4, 1e-4, 1e-5, 1e-5)
@@ -370,12 +378,13 @@ def _alike(shape: tuple, before: tuple | None, rel: float = 0.02) -> bool:
     def mirrored(q):
         return tuple(-v for v in q)
 
-    def backwards(q):
+    def run_back(q):
         d, v0, v1, a0, a1 = q
         return (-d, -v1, -v0, a1, a0)
 
     bx, by = before
-    for x, y in (shape, tuple(backwards(q) for q in shape)):
+    forms = (shape, tuple(run_back(q) for q in shape)) if backwards else (shape,)
+    for x, y in forms:
         if (close(x, bx) or close(mirrored(x), bx)) and (close(y, by) or close(mirrored(y), by)):
             return True
     return False
@@ -389,7 +398,7 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
     ``lim`` (vector magnitudes). Returns the transition and its duration (s).
 
     ``guess_s`` starts the fixed point over T. ``before``: the latest transitions of the same
-    map, newest first. When this one's problem is alike one of them (:func:`_alike`; the
+    map, newest first. When this one's problem is alike one of them (:func:`alike`; the
     steps between the rows of a map are: a zigzag's every other one), the split is searched
     only near that one's split and then kept while T converges, about 9 motion solves instead
     of 20. A problem alike none of them, a split found at the edge of that bracket, or a
@@ -403,7 +412,7 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
         return ends[T]
 
     like = next((b for b in before if b.shape is not None
-                 and _alike(_shape(*_axes(start, end_at(b.duration_s), r)[1:]), b.shape)),
+                 and alike(_shape(*_axes(start, end_at(b.duration_s), r)[1:]), b.shape)),
                 None)
     beta_guess = like.beta if like is not None else None
     T, beta = (like.duration_s if like is not None else guess_s), None
