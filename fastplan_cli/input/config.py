@@ -198,12 +198,12 @@ def _mech(with_range: str):
                  required=(with_range, "rate", "acceleration", "jerk"))
 
 
-_ATMOSPHERE = S.Map({"pressure": S.Quantity("pressure_hpa", nonnegative=True, maximum=1100.0),
+ATMOSPHERE_KEYS = S.Map({"pressure": S.Quantity("pressure_hpa", nonnegative=True, maximum=1100.0),
                      "temperature": S.Quantity("temperature_c", minimum=-50.0, maximum=60.0),
                      "humidity": S.Number(minimum=0.0, maximum=1.0)},
                     required=("pressure", "temperature", "humidity"))
 
-def _band_order(value, node, path, ctx):
+def band_order(value, node, path, ctx):
     if "band" not in value:
         return
     lo, hi = value["band"]
@@ -221,7 +221,7 @@ VIBRATION_FIELDS = {
                                description="largest modelled cabin oscillation while observing"),
 }
 VIBRATION_SPEC = S.OneOf(("off",), ((frozenset(VIBRATION_FIELDS), S.Map(
-    VIBRATION_FIELDS, required=tuple(VIBRATION_FIELDS), extra_check=_band_order)),),
+    VIBRATION_FIELDS, required=tuple(VIBRATION_FIELDS), extra_check=band_order)),),
     description="the cabin's suspension modes to keep still, or off (a rigid cabin)")
 
 
@@ -319,7 +319,7 @@ CONFIG_SPEC = S.Map({
                          required=SEGMENT_LIMIT_KINDS),
     "defaults": S.Map({"rate": S.Quantity("frequency", positive=True, minimum=0.1,
                                           maximum=1000.0),
-                       "atmosphere": _ATMOSPHERE,
+                       "atmosphere": ATMOSPHERE_KEYS,
                        "wavelength": S.Quantity("length", positive=True),
                        "iers_table": S.String(description="finals2000A file for UT1-UTC and "
                                               "polar motion, relative to the config file")},

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import schema as S
-from .config import _ATMOSPHERE, VIBRATION_FIELDS, Atmosphere, _band_order
+from .config import ATMOSPHERE_KEYS, VIBRATION_FIELDS, Atmosphere, band_order
 from ..errors import Problem, RequestError
 from .loader import load_nodes
 from ..units import period_ns
@@ -375,11 +375,11 @@ REQUEST_SPEC = S.Map({
                                            example="0.35 arcsec")},
                           required=("x", "y"), description="polar motion"),
     "atmosphere": S.OneOf(("none",), ((frozenset({"pressure", "temperature", "humidity"}),
-                                       _ATMOSPHERE),),
+                                       ATMOSPHERE_KEYS),),
                           description="weather for refraction, or none"),
     "start_from": _START_FROM,
     "vibration": S.OneOf(("off",), ((frozenset(VIBRATION_FIELDS), _WhereMap(
-        VIBRATION_FIELDS, extra_check=_band_order)),),
+        VIBRATION_FIELDS, extra_check=band_order)),),
         description="off (plan for a rigid cabin), or the config's vibration settings to "
                     "override, e.g. {max_residual: 2 mm}"),
     "observations": S.List(OBSERVATION_SPEC, min_items=1, max_items=MAX_OBSERVATIONS),

@@ -23,9 +23,9 @@ from ..sky import beams
 from ..sky.scans import (SkyLine, alike, astro_target, build_transition, fit_sky, map_rows,
                          nearest_equivalent, offset, place_at, plan_shaped_transition,
                          plan_transition, position_angle_frame, problem_shape, settle_duration,
-                         _atco13_dirs)
-from .stages import (MARGIN, OBS_MARGIN_S, _mech, angle_eval, ceil_ns, check_observation,
-                     check_slot, mechanism_peak, path_feed, start_termination, Stretch)
+                         atco13_dirs)
+from .stages import (MARGIN, OBS_MARGIN_S, Stretch, angle_eval, ceil_ns, check_observation,
+                     check_slot, mechanism_limits, mechanism_peak, path_feed, start_termination)
 from . import vibration
 from .timeline import NS, AngleState, FeedState, Segment, utc
 from ..input.request import AUTO
@@ -383,7 +383,8 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
         mb = None
         if ctx.frame:
             mb = motion.fixed_duration(_mb_state(mb_prev, t_end), _mb_state(mp, t),
-                                       _mech(ctx.cfg.multibeam), T, axis="multibeam").profile
+                                       mechanism_limits(ctx.cfg.multibeam), T,
+                                       axis="multibeam").profile
         change = _transition_segment(ctx, built, t_end, t, kind, mb, m_cur, s.who, piece)
         tinfo = {"duration_s": T, "limited_by": s.who}
         if judge is not None:
@@ -453,7 +454,8 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
         mb = None
         if ctx.frame:
             mb = motion.fixed_duration(_mb_state(mb_prev, t_end), _mb_state(mp, t),
-                                       _mech(cfg.multibeam), trans_T, axis="multibeam").profile
+                                       mechanism_limits(cfg.multibeam), trans_T,
+                                       axis="multibeam").profile
         change = _transition_segment(ctx, built, t_end, t, kind, mb, m_cur, who, piece)
         tinfo = {"duration_s": trans_T, "limited_by": who}
         if shape is not None:
@@ -684,7 +686,7 @@ def _ramp_multibeam(ctx, seg: Segment, path, edge_ns: int, is_start: bool):
     angle, rate and acceleration at its edge (and back to rest), position free."""
     st = _mb_state(path, edge_ns)
     T = seg.duration_s
-    lim = _mech(ctx.cfg.multibeam)
+    lim = mechanism_limits(ctx.cfg.multibeam)
     if is_start:
         prof = motion.velocity_fixed_duration(motion.State(0.0), st.v, st.a, lim, T,
                                               axis="multibeam").profile
@@ -786,7 +788,7 @@ def _plan_drift(ctx: _Ctx, start_ns: int) -> ObservationPlan:
     if obs.position is not None:
         s = np.asarray(astro.direction(*obs.position), dtype=float).reshape(3)
     else:
-        s = _atco13_dirs(obs.target.ra, obs.target.dec, np.array([mid]), res.site, ctx.eop,
+        s = atco13_dirs(obs.target.ra, obs.target.dec, np.array([mid]), res.site, ctx.eop,
                          res.atmosphere, obs.target)[0]
     za = math.atan2(math.hypot(s[0], s[1]), s[2])
     if za > cfg.max_zenith_angle:

@@ -40,7 +40,7 @@ def _limits(lim: AxisLimits) -> motion.Limits:
     return motion.Limits(lim.speed, lim.acceleration, lim.jerk)
 
 
-def _mech(lim: MechanismLimits) -> motion.Limits:
+def mechanism_limits(lim: MechanismLimits) -> motion.Limits:
     return _limits(lim.limits)
 
 
@@ -337,7 +337,8 @@ def _path_segment(kind, path, prof: motion.Profile | None, T: float, t0_ns: int,
                   m1: float, config: Config, observation: str, info: dict) -> Segment:
     """The segment of a rest-to-rest move along ``path`` with the path profile ``prof`` (None:
     no motion) lasting ``T`` s, the multibeam turned from ``m0`` to ``m1`` in the same time."""
-    mb = motion.fixed_duration(motion.State(m0), motion.State(m1), _mech(config.multibeam), T,
+    mb = motion.fixed_duration(motion.State(m0), motion.State(m1),
+                               mechanism_limits(config.multibeam), T,
                                axis="multibeam").profile if m1 != m0 else None
 
     def feed(t_ns):
@@ -385,12 +386,12 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
                          rule.cabin_rotation(np.stack([path.a, path.b])))
     changes = [
         ("cabin", float(rotation_angle(ends.cabin_rotation[:1], ends.cabin_rotation[1:])[0]),
-         _mech(config.cabin)),
+         mechanism_limits(config.cabin)),
         ("A-B rotator axis A", float(abs(ends.theta_a[1] - ends.theta_a[0])),
-         _mech(config.ab_rotator)),
+         mechanism_limits(config.ab_rotator)),
         ("A-B rotator axis B", float(abs(ends.theta_b[1] - ends.theta_b[0])),
-         _mech(config.ab_rotator)),
-        ("multibeam", abs(m1 - m0), _mech(config.multibeam)),
+         mechanism_limits(config.ab_rotator)),
+        ("multibeam", abs(m1 - m0), mechanism_limits(config.multibeam)),
     ]
     T0, who, amount = fmin, "feed", path.length
     for name, change, lim in changes:

@@ -114,7 +114,7 @@ def _extremes(values: np.ndarray) -> dict:
 # reduction over one batch.
 
 
-class _Segments:
+class SegmentTable:
     """The /segments messages (a few per observation: kept whole)."""
 
     def __init__(self):
@@ -366,7 +366,7 @@ class Summary:
     """The reduction behind :func:`summary`: ``add`` each batch, then ``result(plan)``."""
 
     def __init__(self):
-        self.segments, self.feed, self.cables, self.ab = _Segments(), _FeedPeaks(), \
+        self.segments, self.feed, self.cables, self.ab = SegmentTable(), _FeedPeaks(), \
             _Cables(), _AB()
         self.zenith = _Zenith()
         self.mechanisms = _Mechanisms()
@@ -445,7 +445,7 @@ def _with_vibration(out: dict, metadata: dict) -> dict:
 
 def _modes(plan) -> dict:
     """Observation name -> its mode, from the plan's ``request.yaml`` (empty if it has none)."""
-    return {name: o.mode for name, o in coverage._requested(plan).items()}
+    return {name: o.mode for name, o in coverage.requested_cells(plan).items()}
 
 
 def _segments_info(plan) -> list[dict]:

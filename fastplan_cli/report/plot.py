@@ -158,13 +158,13 @@ class Curves:
     """The reduction behind a figure: ``add`` each batch of a plan, then draw."""
 
     def __init__(self, bins: int = BINS):
-        from .info import Kept, _Segments
+        from .info import Kept, SegmentTable
         self.feed, self.cables, self.ab = Envelope(bins), Envelope(bins), Envelope(bins)
         self.multibeam = Envelope(bins)
         self.sky = Sky()
         self.vib = Envelope(bins)      # /vibration: the modelled residual oscillation
         self.vib_limit = None
-        self.segments = _Segments()
+        self.segments = SegmentTable()
         self.kept = Kept(("/beams",))      # the beams' figure draws every /beams sample
         self.t0 = None
 
@@ -487,8 +487,8 @@ def _sky(ax, name, mode, target, t, ra, dec, segs):
 def _sky_figure(plt, curves, plan, segs):
     """The beam centre on the sky (``/feed`` ra, dec while observing, one sample a second)
     of each map (otf, basketweave, drift, onoff), a panel each."""
-    from .coverage import _requested
-    requested = _requested(plan)
+    from .coverage import requested_cells
+    requested = requested_cells(plan)
     t, ra, dec, names = curves.sky.columns()
     maps = [(n, o) for n, o in requested.items() if o.mode in SKY_MODES and
             np.any(names == n)]

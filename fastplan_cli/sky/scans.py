@@ -121,7 +121,7 @@ def map_rows(ra_c: float, dec_c: float, scan, direction: str | None = None) -> l
 # Observed paths
 
 
-def _atco13_dirs(ra, dec, t_ns, site, eop, atm, target=None) -> np.ndarray:
+def atco13_dirs(ra, dec, t_ns, site, eop, atm, target=None) -> np.ndarray:
     """Observed pointing unit vectors (N, 3) with ERFA's full per-sample transform."""
     jd1, jd2 = astro.utc_jd(np.asarray(t_ns, dtype=np.int64))
     pr = pd = px = rv = 0.0
@@ -167,12 +167,12 @@ def fit_sky(line: SkyLine, t0_ns: int, t1_ns: int, site, eop, atm, frame: bool =
 
     def f(t_ns):
         ra, dec = line.radec(t_ns)
-        s = _atco13_dirs(ra, dec, t_ns, site, eop, atm, line.target)
+        s = atco13_dirs(ra, dec, t_ns, site, eop, atm, line.target)
         if not frame:
             return s.T
-        sn = _atco13_dirs(ra, dec + EPS_SKY, t_ns, site, eop, atm)
-        se = _atco13_dirs(ra + EPS_SKY / np.cos(dec), dec, t_ns, site, eop, atm)
-        s0 = _atco13_dirs(ra, dec, t_ns, site, eop, atm)
+        sn = atco13_dirs(ra, dec + EPS_SKY, t_ns, site, eop, atm)
+        se = atco13_dirs(ra + EPS_SKY / np.cos(dec), dec, t_ns, site, eop, atm)
+        s0 = atco13_dirs(ra, dec, t_ns, site, eop, atm)
         n = sn - s0
         n = _unit(n - np.sum(n * s, 1)[:, None] * s)
         e = se - s0
