@@ -18,6 +18,10 @@
    file's messages (two files for diff), side by side. Targets: peak RSS < 300 MB, time <=
    1.5 x the floor. ``--read-plan`` reuses a plan; ``--read-baseline DIR`` also runs the
    commands with another checkout's code (before/after).
+7. Validate: ``fastplan validate`` of every bundled example (process start to exit, with the
+   pose rule cached), of an on/off of many cycles and of a Dec zigzag of many rows (generated
+   from the bundled onoff and otf-dec). Targets: every example <= 1 s; the long requests
+   under 30 s (issue 20).
 5. Writer settings: time and size of the night's messages written with no compression, lz4 and
    zstd at several chunk sizes (the writer alone), and the time to read them back.
 
@@ -47,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
 from fastplan_cli.sky import astrometry as A  # noqa: E402
@@ -356,6 +361,35 @@ def bench_cold(work: Path, repeats: int) -> dict:
             "floor_ratio": _median([(b + w) / b for b, w in zip(bare_s, writer)])}
 
 
+def bench_validate(work: Path, repeats: int, quick: bool) -> dict:
+    """Median wall time of ``fastplan validate`` per bundled example (quick: crab-track only),
+    and of the long requests (quick: 3 cycles, 4 rows), after one untimed run of each (which
+    builds the pose rule's cache, in a directory of its own)."""
+    env = dict(os.environ, FASTPLAN_CACHE_DIR=str(work / "rule-cache"))
+    reqs = ROOT / "configs" / "requests"
+    names = ["crab-track"] if quick else sorted(p.stem for p in reqs.glob("*.yaml"))
+    files = {n: reqs / f"{n}.yaml" for n in names}
+    cycles, rows = (3, 4) if quick else (60, 20)
+    text = (reqs / "onoff.yaml").read_text()
+    long_onoff = work / "onoff-many.yaml"
+    long_onoff.write_text(text.replace("cycles: 2", f"cycles: {cycles}")
+                          .replace("on_time: 60 s", "on_time: 30 s")
+                          .replace("off_time: 60 s", "off_time: 30 s"))
+    text = (reqs / "otf-dec.yaml").read_text()
+    long_map = work / "dec-zigzag.yaml"
+    long_map.write_text(text.replace("rows: 3, spacing: 3 arcmin, pattern: raster",
+                                     f"rows: {rows}, spacing: 3 arcmin, pattern: zigzag"))
+    files[f"onoff of {cycles} cycles (30 s on, 30 s off)"] = long_onoff
+    files[f"Dec zigzag of {rows} rows"] = long_map
+    out = {}
+    for name, path in files.items():
+        cmd = _fastplan() + ["validate", str(path), "-q"]
+        _run(cmd, env)
+        out[name] = _median([_run(cmd, env) for _ in range(repeats)])
+    return {"examples": {n: out[n] for n in names},
+            "long": {n: v for n, v in out.items() if n not in names}}
+
+
 def bench_memory(quick: bool) -> dict:
     cmd = [sys.executable, str(HERE / "memory_check.py")] + (["--quick"] if quick else [])
     r = subprocess.run(cmd, capture_output=True, text=True)
@@ -495,9 +529,9 @@ def _table(rows):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="tiny sizes, one repeat (for CI)")
-    ap.add_argument("--only", default="e2e,e2e-otf,astrometry,cold,memory,writer,read",
+    ap.add_argument("--only", default="e2e,e2e-otf,astrometry,cold,memory,writer,read,validate",
                     help="comma-separated subset of e2e (tracks), e2e-otf (tracks and OTF "
-                    "maps), astrometry, cold, memory, writer, read")
+                    "maps), astrometry, cold, memory, writer, read, validate")
     ap.add_argument("--read-plan", type=Path, default=None, help="the plan that read reads "
                     "(default: plan a day of tracks at 10 Hz, about 10 minutes)")
     ap.add_argument("--read-baseline", type=Path, default=None, help="a directory holding "
@@ -559,6 +593,12 @@ def main(argv=None) -> int:
             rows += [(f"memory: peak RSS, {m['span_h']:g} h at {m['rate_hz']} Hz "
                       f"({m['wall_s']:.0f} s)", f"{m['peak_rss_mb']:.0f} MB", "< 500 MB",
                       "yes" if m["below_goal"] else "NO")]
+        if "validate" in only:
+            v = results["validate"] = bench_validate(work, repeats, args.quick)
+            rows += [(f"validate: {n}", f"{t:.2f} s", "<= 1 s", "yes" if t <= 1.0 else "NO")
+                     for n, t in v["examples"].items()]
+            rows += [(f"validate: {n}", f"{t:.1f} s", "< 30 s", "yes" if t < 30 else "NO")
+                     for n, t in v["long"].items()]
         if "read" in only:
             plan = args.read_plan or read_plan_for_bench(work, args.quick)
             r = results["read"] = bench_read(work, plan, repeats, args.read_baseline)

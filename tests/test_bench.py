@@ -21,10 +21,13 @@ def test_bench_quick_runs_every_measurement(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     for row in ("e2e: plan / floor", "e2e-otf: plan / floor", "astrometry: atco13 / fast path",
                 "cold start: plan / bare imports", "memory: peak RSS", "writer settings",
-                "read: info / floor", "read: diff / floor", "read: plot / floor"):
+                "read: info / floor", "read: diff / floor", "read: plot / floor",
+                "validate: crab-track", "validate: onoff of 3 cycles"):
         assert row in r.stdout, row
     results = json.loads(out.read_text())
-    assert set(results) == {"e2e", "e2e-otf", "astrometry", "cold", "memory", "writer", "read"}
+    assert set(results) == {"e2e", "e2e-otf", "astrometry", "cold", "memory", "writer", "read",
+                            "validate"}
+    assert len(results["validate"]["long"]) == 2
     assert results["read"]["samples"] > 0 and results["read"]["info"]["ratio"] > 0
     assert results["e2e"]["samples"] > 0 and results["e2e"]["messages"] > 0
     assert results["e2e-otf"]["maps"] >= 1
