@@ -413,14 +413,18 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
         return Move(seg, T, who, fmin)
     # Crossing the back-illumination ramp (or another steep change of the cabin's pose) at
     # speed moves the cabin centre in ways that go with the square of the speed, which
-    # shaping cannot remove: when no shaper meets the budget, slower cruises are tried.
-    for k, factor in enumerate(SHAPED_SPEEDS):
+    # shaping cannot remove: when no shaper meets the budget, slower cruises are tried, first
+    # only where the path crosses the ramp, then over the whole path.
+    windows = ramp_windows(path, config)
+    tries = [(1.0, None)] + [(f, windows) for f in SHAPED_SPEEDS[1:] if windows] + \
+        [(f, None) for f in SHAPED_SPEEDS[1:]]
+    for k, (factor, slow) in enumerate(tries):
         try:
             seg = _shaped_move(kind, path, geom, feed_lim, factor, seg if k == 0 else None,
-                               t0_ns, m0, m1, config, observation, rule, budget)
+                               t0_ns, m0, m1, config, observation, rule, budget, slow)
             break
         except vibration.NoShaper as exc:
-            if k + 1 == len(SHAPED_SPEEDS):
+            if k + 1 == len(tries):
                 raise budget.infeasible(f"the {kind} of {observation!r}", exc,
                                         observation) from None
     seg = replace(seg, info={**seg.info, "rigid_s": T, "rigid_limited_by": who})
@@ -428,24 +432,136 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
 
 
 SHAPED_SPEEDS = (1.0, 0.7, 0.5, 0.35, 0.25)   # of the switching speed limit (see move)
+RAMP_SAMPLES = 2001     # points along a focal path where its zenith angle is looked at
+
+
+def ramp_windows(path, config: Config) -> list[tuple[float, float]]:
+    """The stretches of a focal-surface path (path length, m) whose pointing lies beyond the
+    first knot of the back-illumination table, where the feed's axis leans steeply with the
+    zenith angle (none for a line or a radial feed)."""
+    orient = config.geometry.orientation
+    if not isinstance(path, GreatCircle) or orient.name == "radial" or not orient.za \
+            or path.length <= 0:
+        return []
+    u = np.linspace(0.0, path.length, RAMP_SAMPLES)
+    z = np.zeros(u.size)
+    p = path.state(u, z, z, z).p
+    za = np.arctan2(np.hypot(p[:, 0], p[:, 1]), -p[:, 2])
+    inside = za >= orient.za[0]
+    edges = np.flatnonzero(np.diff(inside.astype(int)))
+    bounds = np.concatenate([[0], edges + 1, [u.size]])
+    return [(float(u[a]), float(u[min(b, u.size - 1)])) for a, b in zip(bounds[:-1], bounds[1:])
+            if inside[a]]
+
+
+def _chained(pieces: list[motion.Profile]) -> motion.Profile:
+    """One profile of consecutive pieces, each starting where the one before ends."""
+    t, j, p, v, a = [pieces[0].t], [pieces[0].j], [pieces[0].p], [pieces[0].v], [pieces[0].a]
+    T = pieces[0].duration
+    for q in pieces[1:]:
+        t.append(q.t[1:] + T)
+        j.append(q.j)
+        p.append(q.p[1:])
+        v.append(q.v[1:])
+        a.append(q.a[1:])
+        T += q.duration
+    out = [np.concatenate(x) for x in (t, j, p, v, a)]
+    for arr in out:
+        arr.setflags(write=False)
+    return motion.Profile(t=out[0], j=out[1], p=out[2], v=out[3], a=out[4])
+
+
+def slow_over(length: float, windows: list[tuple[float, float]], v_fast: float, v_slow: float,
+              a_max: float, j_max: float) -> motion.Profile | None:
+    """A rest-to-rest path profile over ``length`` (m) that cruises at ``v_fast`` except
+    within ``windows`` (path intervals), which it crosses at ``v_slow`` at most: each speed
+    change at the limits, the slowing done before a window, the speeding up after it. A
+    stretch between windows too short to speed up and slow down again is crossed slowly too;
+    None when even the slow profile cannot stop in time."""
+    slow = [(max(0.0, lo), min(length, hi)) for lo, hi in windows if hi > lo]
+    for _ in range(len(slow) + 2):
+        regions, s = [], 0.0
+        for lo, hi in slow:
+            if lo > s:
+                regions.append([s, lo, v_fast])
+            regions.append([max(lo, s), hi, v_slow])
+            s = max(s, hi)
+        if s < length:
+            regions.append([s, length, v_fast])
+        got = _through(regions, v_fast, a_max, j_max)
+        if not isinstance(got, int):
+            return got
+        if regions[got][2] == v_slow:
+            return None
+        slow = sorted(slow + [(regions[got][0], regions[got][1])])
+    return None
+
+
+def _through(regions, v_fast: float, a_max: float, j_max: float):
+    """The profile of :func:`slow_over` through ``regions`` ([start, end, speed]), or the
+    index of the first region too short for the change at its end."""
+    lim = motion.Limits(v_fast, a_max, j_max)
+    pieces, p, v = [], 0.0, 0.0
+    for i, (_, end, vr) in enumerate(regions):
+        if v < vr:
+            up = motion.velocity_min_time(motion.State(p, v), vr, 0.0, lim, axis="feed").profile
+            pieces.append(up)
+            p, v = up.end.p, vr
+        v_next = regions[i + 1][2] if i + 1 < len(regions) else 0.0
+        if v_next < vr:
+            down = motion.velocity_min_time(motion.State(0.0, vr), v_next, 0.0, lim,
+                                            axis="feed").profile
+            cruise = end - p - down.end.p
+            if cruise < 0.0:
+                return i
+        else:
+            # (a window entered at its speed is left speeding up, wherever that starts)
+            cruise = max(0.0, end - p)
+        if cruise > 0.0:
+            pieces.append(motion.Profile.from_phases(motion.State(p, vr), [cruise / vr], [0.0]))
+            p += cruise
+        if v_next < vr:
+            down = motion.velocity_min_time(motion.State(p, vr), v_next, 0.0, lim,
+                                            axis="feed").profile
+            pieces.append(down)
+            p, v = down.end.p, v_next
+    return _chained(pieces)
+
+
+def _scaled(prof: motion.Profile, k: float) -> motion.Profile:
+    """The profile run ``k`` times slower (same path; rates / k, accelerations / k^2, ...)."""
+    return motion.Profile(t=prof.t * k, j=prof.j / k ** 3, p=prof.p, v=prof.v / k,
+                          a=prof.a / k ** 2)
 
 
 def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid_seg, t0_ns,
-                 m0, m1, config, observation, rule, budget) -> Segment:
+                 m0, m1, config, observation, rule, budget, slow=None) -> Segment:
     """The shortest shaped version of a move (vibration.choose) that meets ``budget``, from the
     rigid segment ``rigid_seg`` (None: the rigid move at ``factor`` of the speed limit, at its
-    feed's own minimum); raises vibration.NoShaper."""
+    feed's own minimum; with ``slow``, path intervals, at that speed only within them,
+    :func:`slow_over`); raises vibration.NoShaper."""
     lim = motion.Limits(feed_lim.v_max * factor, feed_lim.a_max, feed_lim.j_max)
     fastest = motion.path_min_time(geom, lim, axis="feed")
+    windowed = None
+    if slow:
+        whole = motion.path_min_time(geom, feed_lim, axis="feed")
+        full, sl = whole.scalar_limits, fastest.scalar_limits
+        windowed = slow_over(path.length, slow, full.v_max, sl.v_max,
+                             min(full.a_max, sl.a_max), min(full.j_max, sl.j_max))
+        if windowed is None:
+            raise vibration.NoShaper("the path's stretches are too short to slow down over")
     if rigid_seg is None:
-        prof = fastest.plan.profile if path.length > 0 else None
+        prof = windowed or (fastest.plan.profile if path.length > 0 else None)
         T = prof.duration if prof is not None else 0.0
-        info = {"limited_by": "feed", "feed_min_s": T, "duration_s": T}
+        # (a windowed profile is longer than the feed's own minimum: no shaping.fastest,
+        # which plans rest-to-rest profiles)
+        fmin = whole.plan.profile.duration if windowed is not None else T
+        info = {"limited_by": "feed", "feed_min_s": fmin, "duration_s": T}
         rigid_seg = _path_segment(kind, path, prof, T, t0_ns, m0, m1, config, observation, info)
     info = rigid_seg.info
     T, who = info["duration_s"], info["limited_by"]
     prof = _path_profile(geom, lim, T) if factor == 1.0 and path.length > 0 else \
-        (fastest.plan.profile if path.length > 0 else None)
+        windowed or (fastest.plan.profile if path.length > 0 else None)
     rigid = (rigid_seg, vibration.trace(rigid_seg, vibration.instants(T, [prof] if prof else []),
                                         config, rule), prof)
 
@@ -456,6 +572,8 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
         return s, vibration.trace(s, vibration.instants(Ts, [sprof]), config, rule, states)
 
     def at(Tt, S):
+        if windowed is not None:
+            return shaping.convolve(_scaled(windowed, (Tt - S.duration) / T), S)
         return shaping.convolve(motion.fixed_duration(
             motion.State(0.0), motion.State(path.length), fastest.scalar_limits,
             Tt - S.duration, axis="feed").profile, S)

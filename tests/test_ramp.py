@@ -1,0 +1,72 @@
+"""Long focal switches slow down only where they cross the back-illumination ramp
+(stages.ramp_windows, stages.slow_over): the profile itself, and drift's switch from park
+against the same switch slowed over its whole path."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fastplan_cli.input.request import read_request
+from fastplan_cli.plan import planner, stages
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("windows", [[(30.0, 80.0)], [(0.0, 40.0)], [(60.0, 120.0)],
+                                     [(10.0, 30.0), (70.0, 100.0)]])
+def test_slow_over_crosses_each_window_slowly(windows):
+    L, vf, vs, A, J = 120.0, 0.4, 0.1, 0.015, 0.015
+    prof = stages.slow_over(L, windows, vf, vs, A, J)
+    assert prof is not None
+    assert prof.start.p == 0 and prof.start.v == 0 and prof.start.a == 0
+    assert abs(prof.end.p - L) < 1e-9 and abs(prof.end.v) < 1e-12 and abs(prof.end.a) < 1e-12
+    x = prof.at(np.linspace(0.0, prof.duration, 200_001))
+    assert x.v.min() >= -1e-12 and x.v.max() <= vf * (1 + 1e-12)
+    assert np.abs(x.a).max() <= A * (1 + 1e-9) and np.abs(x.j).max() <= J * (1 + 1e-9)
+    for lo, hi in windows:
+        inside = (x.p >= lo) & (x.p <= hi)
+        assert x.v[inside].max() <= vs * (1 + 1e-9)
+    # Faster than crossing all of it at the slow speed, slower than none of it.
+    full_fast = stages.slow_over(L, [], vf, vs, A, J).duration
+    full_slow = stages.slow_over(L, [(0.0, L)], vf, vs, A, J).duration
+    assert full_fast < prof.duration < full_slow
+    # Continuous: each boundary state is the end of the phase before it.
+    dt = np.diff(prof.t)
+    p = prof.p[:-1] + dt * (prof.v[:-1] + dt * (0.5 * prof.a[:-1] + dt * prof.j / 6))
+    assert np.allclose(p, prof.p[1:], atol=1e-9)
+
+
+def test_a_stretch_too_short_to_speed_up_is_crossed_slowly():
+    # 0-10 m cannot reach 0.4 m/s and slow to 0.1 m/s again before the window at 10 m.
+    prof = stages.slow_over(120.0, [(10.0, 30.0)], 0.4, 0.1, 0.015, 0.015)
+    x = prof.at(np.linspace(0.0, prof.duration, 100_001))
+    assert x.v[x.p <= 30.0].max() <= 0.1 * (1 + 1e-9)
+    assert x.v.max() > 0.39
+    assert stages.slow_over(0.05, [(0.0, 0.05)], 0.4, 0.1, 0.015, 0.015) is None
+
+
+def _switch(monkeypatch, windowed: bool):
+    if not windowed:
+        monkeypatch.setattr(stages, "ramp_windows", lambda path, config: [])
+    plan, _ = planner.build_plan(read_request(ROOT / "configs/requests/drift.yaml"),
+                                 planner.Options(rate_hz=1))
+    monkeypatch.undo()
+    return next(s for s in plan.segments if s.kind == "switch_focal"), plan
+
+
+def test_drift_switch_slows_only_over_the_ramp(monkeypatch):
+    """drift's first focal switch crosses the ramp: slowed there only it meets the same
+    budget in much less time than slowed all along (measured 352 s against 532 s), and
+    outside the ramp it cruises faster than it does on it."""
+    seg, plan = _switch(monkeypatch, True)
+    uniform, _ = _switch(monkeypatch, False)
+    assert seg.duration_s < 0.8 * uniform.duration_s
+    t = np.linspace(seg.start_ns, seg.end_ns, 4001).round().astype(np.int64)
+    fs = seg.feed(t)
+    za = np.arctan2(np.hypot(fs.p[:, 0], fs.p[:, 1]), -fs.p[:, 2])
+    speed = np.linalg.norm(fs.v, axis=1)
+    knot = math.radians(26.4)      # configs/fast.yaml: back_illumination_deg's first row
+    on_ramp, off_ramp = speed[za >= knot], speed[za < knot - math.radians(2)]
+    assert on_ramp.size and off_ramp.size
+    assert off_ramp.max() > 1.5 * on_ramp.max()
