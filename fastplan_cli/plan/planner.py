@@ -265,25 +265,45 @@ def _earliest_start(obs, res, eop, pos, angle, rule, t_free: int, z=None) -> int
     """Earliest whole second at which ``obs`` could start after the feed is free at
     ``t_free`` (its requested start being too early): a start t works when the switch fits,
     ``t_free + need(t) <= ready(t)``. The target moves on the sky meanwhile, so need and ready
-    change with t: step up by the shortfall to a whole second that works, then bisect the
-    whole seconds between it and the last one that does not. Stepping alone overshoots when
-    the target comes towards the feed (need falls as t grows): a 150 s shortfall at a slope of
-    0.03 s/s put the advice 4-5 s late."""
+    change with t: step up by the shortfall to a whole second that works, then narrow the
+    whole seconds between it and the last one that does not down to one (regula falsi on the
+    shortfall, which is nearly linear in t, with the Illinois correction and a bisection every
+    third step, so that it ends in as many steps as bisection at worst and in two or three
+    where the shortfall is smooth). Stepping alone overshoots when the target comes towards
+    the feed (need falls as t grows): a 150 s shortfall at a slope of 0.03 s/s put the advice
+    4-5 s late."""
 
     def shortfall(t: int) -> int:
         op, _, need = _stages(obs, t, res, eop, pos, angle, rule, z)
         return t_free + need - op.ready_ns
 
     lo = obs.start_ns // NS          # seconds; the requested start does not work
-    hi = lo
+    hi, f_lo = lo, None
     for _ in range(20):
         short = shortfall(hi * NS)
         if short <= 0:
+            f_hi = float(short)
             break
-        lo, hi = hi, hi + max(1, -(-short // NS))
+        lo, hi, f_lo = hi, hi + max(1, -(-short // NS)), float(short)
+    if f_lo is None:
+        return hi * NS
+    step, last = 0, 0
     while hi - lo > 1:
-        mid = (lo + hi) // 2
-        lo, hi = (lo, mid) if shortfall(mid * NS) <= 0 else (mid, hi)
+        step += 1
+        if step % 3 == 0 or f_lo <= f_hi:
+            mid = (lo + hi) // 2
+        else:
+            guess = lo + (hi - lo) * f_lo / (f_lo - f_hi)
+            mid = min(hi - 1, max(lo + 1, int(round(guess))))
+        short = shortfall(mid * NS)
+        if short <= 0:
+            hi, f_hi = mid, float(short)
+            f_lo = 0.5 * f_lo if last == 1 else f_lo
+            last = 1
+        else:
+            lo, f_lo = mid, float(short)
+            f_hi = 0.5 * f_hi if last == -1 else f_hi
+            last = -1
     return hi * NS
 
 
