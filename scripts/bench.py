@@ -382,8 +382,14 @@ def bench_validate(work: Path, repeats: int, quick: bool) -> dict:
     files[f"onoff of {cycles} cycles (30 s on, 30 s off)"] = long_onoff
     files[f"Dec zigzag of {rows} rows"] = long_map
     out = {}
+    plans = work / "plans"      # the plans that start_from: {plan: ...} names
+    plans.mkdir(exist_ok=True)
+    for path in files.values():
+        if "start_from: {plan:" not in path.read_text():
+            _run(_fastplan() + ["plan", str(path), "-o", str(plans / f"{path.stem}.mcap"),
+                                "-q", "--rate-hz", "1"], env)
     for name, path in files.items():
-        cmd = _fastplan() + ["validate", str(path), "-q"]
+        cmd = _fastplan() + ["validate", str(path), "-q", "--plans-dir", str(plans)]
         _run(cmd, env)
         out[name] = _median([_run(cmd, env) for _ in range(repeats)])
     return {"examples": {n: out[n] for n in names},
