@@ -600,7 +600,8 @@ def _shaped_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kin
             T, tr, who = _stretch_transition(ctx, a, target, use, T, tr, kind)
         try:
             return _shape_change(ctx, known, a, target, tr, T, who, use, kind, t_end, piece,
-                                 data_ns, what, piece_s, later, memo) + (use,)
+                                 data_ns, what, piece_s, later, memo,
+                                 stall=k + 1 < len(CHANGE_GENTLER)) + (use,)
         except vibration.NoShaper as exc:
             if k + 1 == len(CHANGE_GENTLER):
                 raise vibration.Budget(ctx.res.vibration, None).infeasible(
@@ -624,7 +625,7 @@ def _change_excess(ctx: _Ctx, known, since_s: float, piece_s: float, later: int)
 
 def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind: str,
                   t_end: int, piece: _Piece, data_ns: int, what: str, piece_s: float,
-                  later: int, memo: list):
+                  later: int, memo: list, stall: bool = False):
     """The shortest shaping of a transition (or on/off change) that keeps the observation's
     known modelled state plus the decayed bound of what came before its start segment within
     the limit at the next piece's start (plan/vibration.py), and leaves room for the ``later``
@@ -633,7 +634,8 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
     that a map of short rows runs out of room: 1 - rho^(m+1) over 1 - rho of the limit).
     ``memo``: the last two shaped changes of this observation, (problem shape, candidate,
     split, gain), newest first; one alike this change's rigid problem (scans.alike: a map's
-    rows are) has its candidate tried first, at its split and gain. Returns (duration, shaper
+    rows are) has its candidate tried first, at its split and gain. ``stall``: the search may
+    give up early (vibration.choose; a gentler change is tried next). Returns (duration, shaper
     or None, what set the duration, (budget split, gain on the deviation's limits))."""
     vib = ctx.res.vibration
     excess = _change_excess(ctx, known, (t_end - data_ns) / NS, piece_s, later)
@@ -672,7 +674,7 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
 
     rigid = segment(tr, T)
     chosen = vibration.choose(vib, (rigid, traced(rigid, tr, T), None), build, excess,
-                              like[1] if like is not None else None)[0]
+                              like[1] if like is not None else None, stall)[0]
     if chosen.candidate.n == 0:
         return T, None, who, (tr.beta, (1.0, 1.0))
     if tr.shape is not None:

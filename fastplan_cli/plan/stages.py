@@ -284,9 +284,11 @@ def _stretch(T0: float, first_limiter: str, evaluate: Callable[[float, np.ndarra
                 observation=observation, mechanism=mech, quantity=qty, value=value, limit=limit)
         if peak.factor > 1.0:
             who = peak.mechanism
-        T = search.step(T, peak.factor, who)
-        if T is None:
+        nxt = search.step(T, peak.factor, who)
+        if nxt is None:
             return search.best, search.best_at
+        # (a step aimed past the longest allowed tries that first)
+        T = max_s if T < max_s < nxt else nxt
     raise InfeasibleError(f"observation {observation!r}: no duration of the {what} keeps the "
                           f"{who} within its limits", observation=observation, mechanism=who)
 
@@ -421,7 +423,8 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
     for k, (factor, slow) in enumerate(tries):
         try:
             seg = _shaped_move(kind, path, geom, feed_lim, factor, seg if k == 0 else None,
-                               t0_ns, m0, m1, config, observation, rule, budget, slow)
+                               t0_ns, m0, m1, config, observation, rule, budget, slow,
+                               stall=k + 1 < len(tries))
             break
         except vibration.NoShaper as exc:
             if k + 1 == len(tries):
@@ -535,7 +538,8 @@ def _scaled(prof: motion.Profile, k: float) -> motion.Profile:
 
 
 def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid_seg, t0_ns,
-                 m0, m1, config, observation, rule, budget, slow=None) -> Segment:
+                 m0, m1, config, observation, rule, budget, slow=None,
+                 stall: bool = False) -> Segment:
     """The shortest shaped version of a move (vibration.choose) that meets ``budget``, from the
     rigid segment ``rigid_seg`` (None: the rigid move at ``factor`` of the speed limit, at its
     feed's own minimum; with ``slow``, path intervals, at that speed only within them,
@@ -600,7 +604,7 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
         return vibration.Built(sprof, lambda: make(sprof, sprof.duration, "vibration"), base,
                                admit)
 
-    chosen = vibration.choose(budget.model, rigid, build, budget.excess)[0]
+    chosen = vibration.choose(budget.model, rigid, build, budget.excess, stall=stall)[0]
     return replace(chosen.segment, trace=chosen.trace)
 
 

@@ -307,7 +307,7 @@ def _predicted(model: Model, z0: np.ndarray, r0: np.ndarray | None, built: Built
 def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
            build: Callable[[Candidate], Built | None],
            excess: Callable[[float, np.ndarray], float],
-           hint: Candidate | None = None) -> tuple[Shaped, Shaped]:
+           hint: Candidate | None = None, stall: bool = False) -> tuple[Shaped, Shaped]:
     """The shortest shaping of a segment that meets its budget, and the rigid segment.
 
     ``rigid``: the segment as planned for a rigid cabin, its trace and dominant profile;
@@ -319,8 +319,9 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     :func:`_predicted`); one whose trace is taken is judged on it, and checked against the
     mechanism limits (``Built.admit``) only once it meets the budget. ``hint``: a candidate to
     try first (what an alike segment before took), kept if it meets the budget. Raises
-    NoShaper when none meets the budget, or once the last STALL_AFTER judged bring the best
-    excess down by less than STALL_GAIN (stronger shapers would not remove what is left)."""
+    NoShaper when none meets the budget, or, with ``stall`` (the caller has a gentler motion
+    to try next), once the last STALL_AFTER judged bring the best excess down by less than
+    STALL_GAIN (stronger shapers would not remove what is left)."""
     seg0, tr0, p0 = rigid
     z0 = contribution(tr0, model)
     first = Shaped(seg0, replace(tr0, z=z0), z0, model.candidates[0])
@@ -380,7 +381,7 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
         if e <= 1.0:
             return got[1], first
         tried.append(e)
-        if len(tried) > STALL_AFTER and \
+        if stall and len(tried) > STALL_AFTER and \
                 min(tried[-STALL_AFTER:]) > (1.0 - STALL_GAIN) * min(tried[:-STALL_AFTER]):
             break
         if guess > 0:
