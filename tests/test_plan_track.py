@@ -63,8 +63,16 @@ def test_topics_schemas_and_grid(plan):
     assert all(a["end_ns"] == b["start_ns"] for a, b in zip(segs, segs[1:]))
     assert [t for t, _ in plan.topics["/segments"]] == [s["start_ns"] for s in segs]
     obs = segs[4]
+    end = START + 1200 * 10**9
     assert obs == {"kind": "observe", "observation": "crab", "label": None, "row": None,
-                   "start_ns": START, "end_ns": START + 1200 * 10**9, "duration_s": 1200.0}
+                   "start_ns": START, "end_ns": end, "duration_s": 1200.0,
+                   "start_time": {"sec": START // 10**9, "nsec": START % 10**9},
+                   "end_time": {"sec": end // 10**9, "nsec": end % 10**9}}
+    # Each time also as Foxglove's {sec, nsec}, which JavaScript reads exactly.
+    for s in segs:
+        for k in ("start", "end"):
+            assert s[f"{k}_time"]["sec"] * 10**9 + s[f"{k}_time"]["nsec"] == s[f"{k}_ns"]
+            assert 0 <= s[f"{k}_time"]["nsec"] < 10**9
     for topic in ("/feed", "/cable_robot", "/ab_rotator", "/multibeam"):
         t = plan.times(topic)
         # The plan starts on a grid instant; its last sample is the last one inside it.

@@ -140,6 +140,11 @@ SEGMENT_SCHEMA = _schema("fastplan.Segment", {
     "start_ns": {"type": "integer", "description": "start, ns since the Unix epoch (UTC)"},
     "end_ns": {"type": "integer", "description": "end (exclusive), ns since the Unix epoch"},
     "duration_s": {"type": "number", "description": "s"},
+    "start_time": {"type": "object", "description": "start_ns as Foxglove's time, exact in "
+                   "JavaScript (start_ns is above 2^53)",
+                   "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+    "end_time": {"type": "object", "description": "end_ns as Foxglove's time",
+                 "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
 })
 
 VIBRATION_TOPIC = "/vibration"
@@ -468,10 +473,18 @@ def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
             ("/ab_rotator", ab.encode()), ("/multibeam", mb.encode())]
 
 
+SECOND_NS = 1_000_000_000
+
+
 def encode_segment(seg) -> bytes:
     return json.dumps({"kind": seg.kind, "observation": seg.observation, "label": seg.label,
                        "row": seg.row, "start_ns": seg.start_ns, "end_ns": seg.end_ns,
-                       "duration_s": seg.duration_s}, separators=(",", ":")).encode()
+                       "duration_s": seg.duration_s,
+                       "start_time": {"sec": seg.start_ns // SECOND_NS,
+                                      "nsec": seg.start_ns % SECOND_NS},
+                       "end_time": {"sec": seg.end_ns // SECOND_NS,
+                                    "nsec": seg.end_ns % SECOND_NS}},
+                      separators=(",", ":")).encode()
 
 
 TF_PERIOD_NS = 1_000_000_000   # /tf and /scene at 1 Hz (or every sample at slower rates)
