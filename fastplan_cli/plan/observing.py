@@ -356,9 +356,10 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
     steps of a zigzag map two rows apart, the repeated on/off changes): the same slot, split,
     shaper and gain, if that meets this change's own end state exactly, keeps every
     mechanism within its limits on the limit-check grid and (``judge``) meets this change's
-    vibration budget; else None. Identical problems so get identical durations, and a
-    change costs one build instead of its searches."""
-    for s in solved:
+    vibration budget; else None. The solution then keeps the slot that worked. Identical
+    problems so get identical durations, and a change costs one build instead of its
+    searches."""
+    for k, s in enumerate(solved):
         if not alike(problem_shape(a, target(s.slot_ns / NS), ctx.r), s.shape, REUSE_REL,
                      backwards=False):
             continue
@@ -392,6 +393,8 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
                 continue
             change = replace(change, info={**change.info, "rigid_s": s.rigid_s})
             tinfo["rigid_s"] = s.rigid_s
+        # The next alike change starts from the slot that worked (the same from then on).
+        solved[k] = replace(s, slot_ns=t - t_end)
         return change, seg, mp, m_end, tinfo
     return None
 
