@@ -10,10 +10,11 @@
   transition whose motion outlasted its slot) among them.
 
 Plans are kept short (minutes of sky at 1-2 Hz); ``HYPOTHESIS_PROFILE=full`` runs many more.
-They are planned for a rigid cabin (``vibration: off``): shaped segments cost each plan seconds
-to tens of seconds of search (a two-track schedule: 39 s against 1.6 s), and shaped plans pass
-the same checker in tests/test_golden.py (every example), tests/test_vibration.py and
-tests/test_vibration_sim.py.
+They are planned for a rigid cabin (``vibration: off``), where shaping would cost each plan a
+few seconds of search, but for one run of the random schedules with the vibration model
+(test_random_shaped_requests_plan_soundly: about 18 s for six, against 10 s rigid); shaped
+plans also pass the same checker in tests/test_golden.py (every example),
+tests/test_vibration.py and tests/test_vibration_sim.py.
 """
 
 from __future__ import annotations
@@ -432,6 +433,22 @@ def test_random_valid_requests_plan_soundly(tmp_path):
             failures.append(f"request {i}:\n{text}" + "\n".join(problems[:5]))
     assert not failures, "\n\n".join(failures)
     assert planned >= FUZZ_PLANS // 2          # most of them are feasible
+
+
+def test_random_shaped_requests_plan_soundly(tmp_path):
+    """The same random schedules planned with the config's vibration model (shaped starts,
+    switches across the back-illumination ramp slowed where they cross it, changes that reuse
+    an alike one's solution, the searches that stop early): they pass the independent checker
+    too, or are refused in one line. Six of them (about 20 s)."""
+    failures, planned = [], 0
+    for i, text in enumerate(random_schedules(FUZZ_SEED, FUZZ_PLANS)):
+        text = text.replace("vibration: off\n", "")
+        problems = _plan_and_check(text, tmp_path, f"r{i}")
+        planned += (tmp_path / f"r{i}.mcap").exists()
+        if problems:
+            failures.append(f"request {i}:\n{text}" + "\n".join(problems[:5]))
+    assert not failures, "\n\n".join(failures)
+    assert planned >= FUZZ_PLANS // 2
 
 
 ISSUE_21 = """version: 1
