@@ -511,6 +511,16 @@ def build_plan(request: Request, options: Options = Options(),
         angle, prev_name, prev_park = op.m2, parts[-1].name, None
     if progress is not None:
         progress(len(runs), len(runs))
+    return _finished(request, res, segments, pos, angle, (pos0, angle0, not_before), eops,
+                     follow)
+
+
+def _finished(request: Request, res: Resolved, segments: list, pos, angle, chained, eops: dict,
+              follow) -> tuple[Plan, Resolved]:
+    """The plan of :func:`build_plan`'s segments: ended at rest on a grid instant, checked
+    against the plan it chains from (``chained``: its end position, angle and instant) and
+    the sample cap, with its metadata."""
+    pos0, angle0, not_before = chained
     # The plan ends at rest on a grid instant, so that its last sample is its end state (and
     # a later plan can chain from it).
     end = segments[-1].end_ns
@@ -529,10 +539,11 @@ def build_plan(request: Request, options: Options = Options(),
     plan = Plan(tuple(segments), res.period_ns, {}, eops, eop_warnings(observed),
                 None if follow is None else follow.result(segments))
     first, n = plan.grid()
-    if n > cfg.max_samples:
+    if n > res.config.max_samples:
         raise RequestError([Problem(request.file, 0, 0, "", f"the plan would have {n} samples "
-                                    f"per topic, over the limit of {cfg.max_samples}; lower "
-                                    "the rate or raise resources.max_samples in the config")])
+                                    f"per topic, over the limit of {res.config.max_samples}; "
+                                    "lower the rate or raise resources.max_samples in the "
+                                    "config")])
     meta = metadata(request, res, observed[0][1] if observed else
                     earth_orientation(request, res, plan.start_ns))
     if request.start_from.kind == "plan":
