@@ -248,3 +248,18 @@ def test_far_start_positions_are_outside_the_workspace(tmp_path, xyz):
     assert r.exit_code == 2, r.output
     assert "outside the cable robot's workspace (within 300 m of the sphere centre" in r.stderr
     assert len(r.stderr.splitlines()) == 1
+
+
+def test_a_start_position_beyond_the_zenith_limit_is_refused_with_it(tmp_path):
+    """A start position that points beyond the 40 deg cap (here 41.6 deg, found by the fuzz of
+    shaped schedules: the output check refused its switch line instead, naming no remedy)
+    is exit 2, one line with the angle, the limit and what to give; one within it plans."""
+    req = short_track(tmp_path, extra="start_from: {x: -100.945 m, y: -11.850 m, "
+                                      "z: -114.517 m}\n")
+    r = invoke("validate", req)
+    assert r.exit_code == 2, r.output
+    assert len(r.stderr.splitlines()) == 1
+    assert "points at zenith angle 41.590 deg" in r.stderr and "limit of 40 deg" in r.stderr
+    assert "give a position within it" in r.stderr
+    ok = short_track(tmp_path, extra="start_from: {x: -60.0 m, y: -10.0 m, z: -148.0 m}\n")
+    assert invoke("validate", ok).exit_code == 0

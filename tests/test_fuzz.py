@@ -371,6 +371,10 @@ def random_schedules(seed: int, count: int):
         elif start == "xyz":
             s = rng.normal(size=3)
             s[2] = -abs(s[2]) - 2.0
+            # (within the 40 deg cap: a start beyond it is a request error, exit 2)
+            h = math.tan(math.radians(39.0)) * abs(s[2])
+            if math.hypot(s[0], s[1]) > h:
+                s[:2] *= h / math.hypot(s[0], s[1])
             p = s / np.linalg.norm(s) * rng.uniform(152.0, 165.0)
             lines.append(f"start_from: {{x: {p[0]:.3f} m, y: {p[1]:.3f} m, z: {p[2]:.3f} m}}\n")
         elif start == "plan":

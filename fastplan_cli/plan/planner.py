@@ -178,6 +178,15 @@ def _initial_position(request: Request, cfg: Config, end_state=None):
                                                  "centre, where the feed axis is undefined; "
                                                  "give a point near the focal surface")])
         check_workspace(p, cfg, sf.where)
+        za = math.atan2(math.hypot(p[0], p[1]), -p[2])
+        if za > cfg.max_zenith_angle:
+            # (every leg of a switch from there would run beyond the limit, which the output
+            # check refuses: say so here, with the position)
+            raise RequestError([sf.where.problem(
+                f"the start position points at zenith angle {math.degrees(za):.3f} deg, beyond "
+                f"the zenith-angle limit of {math.degrees(cfg.max_zenith_angle):g} deg, and the "
+                "planner moves the feed within the limit only; give a position within it "
+                "(or park)")])
         return p, 0.0, None
     if sf.kind == "azza":
         if sf.za > cfg.max_zenith_angle:
