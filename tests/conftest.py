@@ -30,10 +30,15 @@ from examples import plan_examples, plan_mixed, read_examples
 
 
 @_pytest.fixture(scope="session")
-def example_plan(tmp_path_factory):
+def example_plan(tmp_path_factory, worker_id):
     """``example_plan(name)``: the MCAP path of the bundled example ``name``, planned once per
-    session (1 Hz, golden IERS excerpt) into a shared directory; treat it as read-only."""
-    return plan_examples(tmp_path_factory.mktemp("examples"))
+    test run (1 Hz, golden IERS excerpt) into a directory the pytest-xdist workers share;
+    treat it as read-only."""
+    if worker_id == "master":
+        return plan_examples(tmp_path_factory.mktemp("examples"))
+    shared = tmp_path_factory.getbasetemp().parent / "examples"
+    shared.mkdir(exist_ok=True)
+    return plan_examples(shared)
 
 
 @_pytest.fixture(scope="session")

@@ -19,7 +19,12 @@ CHAIN_NEEDS = {"night-2026-12-14": "night-2026-12-13"}
 
 
 def plan_examples(where: Path):
-    """A function ``name -> MCAP path`` that plans each example at most once into ``where``."""
+    """A function ``name -> MCAP path`` that plans each example at most once into ``where``.
+    ``where`` may be shared by the processes of one test run (pytest-xdist workers): each
+    example is planned under a lock on ``NAME.lock`` there, and a plan already written (the
+    writer renames a complete file into place) is used as it is."""
+    import fcntl
+
     from fastplan_cli.app import run_plan
 
     done: dict = {}
@@ -29,9 +34,12 @@ def plan_examples(where: Path):
             before = CHAIN_NEEDS.get(name)
             if before:
                 get(before)
-            shutil.copy(REQUESTS / f"{name}.yaml", where / f"{name}.yaml")
             out = where / f"{name}.mcap"
-            run_plan(where / f"{name}.yaml", out, None, 1, GOLDEN_IERS)
+            with open(where / f"{name}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                if not out.exists():
+                    shutil.copy(REQUESTS / f"{name}.yaml", where / f"{name}.yaml")
+                    run_plan(where / f"{name}.yaml", out, None, 1, GOLDEN_IERS)
             done[name] = out
         return done[name]
 
