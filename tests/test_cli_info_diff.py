@@ -345,6 +345,8 @@ def test_info_segment_table_parks_and_time(mixed_plan):
     assert [r[2] for r in rows if r[0] == "observe"] == ["on", "off", "row", "row"]
     for line, s in zip(lines[table + 2:], segs):
         assert line.split()[0] == s["kind"]
-        assert line.endswith(f"  {s['limited_by']}") if s["limited_by"] else \
+        slowed = "" if s["slowed_to"] is None else (
+            f" (slowed to {s['slowed_to']:.0%} over {s['slowed_over_m']:.0f} m of the ramp)")
+        assert line.endswith(f"  {s['limited_by']}{slowed}") if s["limited_by"] else \
             f"{s['duration_s']:g}" in line.split()
     assert "  segments_info: (in the segment table: feed_min_s, limited_by)" in lines

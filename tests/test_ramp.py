@@ -70,3 +70,11 @@ def test_drift_switch_slows_only_over_the_ramp(monkeypatch):
     on_ramp, off_ramp = speed[za >= knot], speed[za < knot - math.radians(2)]
     assert on_ramp.size and off_ramp.size
     assert off_ramp.max() > 1.5 * on_ramp.max()
+    # What info and the too-little-time message say of it: the speed and the stretch slowed.
+    f, m = seg.info["slowed_to"], seg.info["slowed_over_m"]
+    # (on most of the ramp: near its edges the shaper blends the two speeds)
+    assert f in stages.SHAPED_SPEEDS[1:] and np.percentile(on_ramp, 75) <= 0.4 * f * (1 + 1e-6)
+    length = np.linalg.norm(np.diff(fs.p, axis=0), axis=1).sum()
+    assert 0 < m < length
+    assert f"slowed to {f:.0%} of the switching speed over {m:.0f} m" in \
+        stages.limit_words(seg, None)

@@ -561,6 +561,10 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
         # which plans rest-to-rest profiles)
         fmin = whole.plan.profile.duration if windowed is not None else T
         info = {"limited_by": "feed", "feed_min_s": fmin, "duration_s": T}
+        if factor < 1.0:
+            # (what info and the too-little-time message say of a slowed switch)
+            info.update(slowed_to=factor, slowed_over_m=sum(hi - lo for lo, hi in slow)
+                        if windowed is not None else path.length)
         rigid_seg = _path_segment(kind, path, prof, T, t0_ns, m0, m1, config, observation, info)
     info = rigid_seg.info
     T, who = info["duration_s"], info["limited_by"]
@@ -614,7 +618,11 @@ def limit_words(seg: Segment, config: Config) -> str:
     deg/s")."""
     who, change = seg.info.get("limited_by", "feed"), seg.info.get("change")
     if who == "vibration":
-        return "shaped so as not to set the cabin swinging on its cables"
+        slowed = seg.info.get("slowed_to")
+        also = "" if slowed is None else (
+            f", and slowed to {slowed:.0%} of the switching speed over "
+            f"{seg.info['slowed_over_m']:.0f} m of its path (the back-illumination ramp)")
+        return "shaped so as not to set the cabin swinging on its cables" + also
     if change is None:
         return f"the {who}'s rate, acceleration and jerk limits"
     if who == "feed":

@@ -457,7 +457,7 @@ def _segments_info(plan) -> list[dict]:
     return [e for e in entries if isinstance(e, dict)] if isinstance(entries, list) else []
 
 
-SEGMENT_INFO_FIELDS = ("limited_by", "feed_min_s", "change")
+SEGMENT_INFO_FIELDS = ("limited_by", "feed_min_s", "change", "slowed_to", "slowed_over_m")
 SEGMENT_FIELDS = ("kind", "observation", "label", "row", "detail", "park", "start_ns",
                   "end_ns", "duration_s") + SEGMENT_INFO_FIELDS
 
@@ -466,8 +466,9 @@ def annotate(segs: list[dict], entries: list[dict], modes: dict) -> list[dict]:
     """The segments with what the table shows beside them: ``detail`` (the on/off label, the
     scan row, or for a park's segments ``to park`` and ``parked``), ``park``, and the
     ``segments_info`` entry of start, termination, switch and transition segments
-    (``limited_by``, ``feed_min_s``, ``change``; None elsewhere), matched in order by kind and
-    observation."""
+    (``limited_by``, ``feed_min_s``, ``change``, and for a switch slowed over the
+    back-illumination ramp ``slowed_to`` (of the switching speed) and ``slowed_over_m``; None
+    elsewhere), matched in order by kind and observation."""
     out = [dict(s, park=modes.get(s["observation"]) == "park",
                 **dict.fromkeys(SEGMENT_INFO_FIELDS)) for s in segs]
     j = 0
@@ -671,12 +672,16 @@ def _segment_table(segs: list[dict], vibration: bool = False) -> list[str]:
              f"{'duration_s':>10} {'feed_min_s':>10}{extra}  limited_by"]
     for s in segs:
         fmin = s.get("feed_min_s")
+        why = s.get("limited_by") or ""
+        if s.get("slowed_to") is not None:
+            why += (f" (slowed to {s['slowed_to']:.0%} over {s['slowed_over_m']:.0f} m of the "
+                    "ramp)")
         extra = (f" {_num(s.get('rigid_s'), fmt='g'):>10} "
                  f"{_num(s.get('residual_m'), 1e3, '.3f'):>11}") if vibration else ""
         lines.append((f"  {s['kind']:<13} {s['observation']:<16} {s.get('detail') or '':<10} "
                       f"{utc(s['start_ns']):<25} {s['duration_s']:>10g} "
                       f"{'' if fmin is None else format(fmin, 'g'):>10}{extra}  "
-                      f"{s.get('limited_by') or ''}").rstrip())
+                      f"{why}").rstrip())
     return lines
 
 
