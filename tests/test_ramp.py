@@ -13,12 +13,16 @@ from fastplan_cli.plan import planner, stages
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("windows", [[(30.0, 80.0)], [(0.0, 40.0)], [(60.0, 120.0)],
-                                     [(10.0, 30.0), (70.0, 100.0)]])
-def test_slow_over_crosses_each_window_slowly(windows):
+@pytest.mark.parametrize("windows,slowed", [([(30.0, 80.0)], 50.0), ([(0.0, 40.0)], 40.0),
+                                            ([(60.0, 120.0)], 60.0),
+                                            # (0-10 m is too short to speed up: crossed slowly)
+                                            ([(10.0, 30.0), (70.0, 100.0)], 60.0)])
+def test_slow_over_crosses_each_window_slowly(windows, slowed):
     L, vf, vs, A, J = 120.0, 0.4, 0.1, 0.015, 0.015
-    prof = stages.slow_over(L, windows, vf, vs, A, J)
-    assert prof is not None
+    got = stages.slow_over(L, windows, vf, vs, A, J)
+    assert got is not None
+    prof, slowed_m = got
+    assert slowed_m == pytest.approx(slowed)
     assert prof.start.p == 0 and prof.start.v == 0 and prof.start.a == 0
     assert abs(prof.end.p - L) < 1e-9 and abs(prof.end.v) < 1e-12 and abs(prof.end.a) < 1e-12
     x = prof.at(np.linspace(0.0, prof.duration, 200_001))
@@ -28,8 +32,8 @@ def test_slow_over_crosses_each_window_slowly(windows):
         inside = (x.p >= lo) & (x.p <= hi)
         assert x.v[inside].max() <= vs * (1 + 1e-9)
     # Faster than crossing all of it at the slow speed, slower than none of it.
-    full_fast = stages.slow_over(L, [], vf, vs, A, J).duration
-    full_slow = stages.slow_over(L, [(0.0, L)], vf, vs, A, J).duration
+    full_fast = stages.slow_over(L, [], vf, vs, A, J)[0].duration
+    full_slow = stages.slow_over(L, [(0.0, L)], vf, vs, A, J)[0].duration
     assert full_fast < prof.duration < full_slow
     # Continuous: each boundary state is the end of the phase before it.
     dt = np.diff(prof.t)
@@ -39,7 +43,8 @@ def test_slow_over_crosses_each_window_slowly(windows):
 
 def test_a_stretch_too_short_to_speed_up_is_crossed_slowly():
     # 0-10 m cannot reach 0.4 m/s and slow to 0.1 m/s again before the window at 10 m.
-    prof = stages.slow_over(120.0, [(10.0, 30.0)], 0.4, 0.1, 0.015, 0.015)
+    prof, slowed_m = stages.slow_over(120.0, [(10.0, 30.0)], 0.4, 0.1, 0.015, 0.015)
+    assert slowed_m == pytest.approx(30.0)        # the 10 m before the window joins it
     x = prof.at(np.linspace(0.0, prof.duration, 100_001))
     assert x.v[x.p <= 30.0].max() <= 0.1 * (1 + 1e-9)
     assert x.v.max() > 0.39

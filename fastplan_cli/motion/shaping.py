@@ -179,13 +179,9 @@ def convolve(prof: Profile, shaper: Shaper) -> Profile:
     if prof.start.a != 0.0:
         raise MotionError("shaping: the profile must start with zero acceleration",
                           quantity="start.a", value=prof.start.a, limit=0.0)
-    if shaper.t.size == 1:
-        return prof
-    if len(shaper.parts) > 1:
-        for part in shaper.parts:
-            prof = _convolve(prof, part)
-        return prof
-    return _convolve(prof, shaper)
+    for part in shaper.parts or (shaper,):
+        prof = _convolve(prof, part)
+    return prof
 
 
 def _convolve(prof: Profile, shaper: Shaper) -> Profile:

@@ -91,7 +91,8 @@ def split_time(t_ns) -> tuple[np.ndarray, np.ndarray]:
     return t // 1_000_000_000, t % 1_000_000_000
 
 
-def _stamp(t_ns: int) -> dict:
+def stamp(t_ns: int) -> dict:
+    """Foxglove's time ``{sec, nsec}`` of integer nanoseconds since the Unix epoch."""
     sec, nsec = split_time(int(t_ns))
     return {"sec": int(sec), "nsec": int(nsec)}
 
@@ -206,7 +207,7 @@ def _entity(t_ns: int, frame: str, entity_id: str, frame_locked: bool = False,
             **primitives) -> dict:
     """A ``foxglove.SceneEntity`` with every field the schema requires (lifetime 0: it stays
     until replaced)."""
-    return {"timestamp": _stamp(t_ns), "frame_id": frame, "id": entity_id,
+    return {"timestamp": stamp(t_ns), "frame_id": frame, "id": entity_id,
             "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": frame_locked, "metadata": [],
             **{k: primitives.get(k, []) for k in _PRIMITIVES}}
 
@@ -427,7 +428,7 @@ def encode_log(t_ns: int, level: int, name: str, text: str) -> bytes:
     """A ``/log`` message (``foxglove.Log``): ``level`` INFO or WARNING, ``name`` the part of
     fastplan that speaks (shown and filterable in Foxglove's Log panel)."""
     import orjson
-    return orjson.dumps({"timestamp": _stamp(t_ns), "level": level, "message": text,
+    return orjson.dumps({"timestamp": stamp(t_ns), "level": level, "message": text,
                          "name": name, "file": "", "line": 0})
 
 

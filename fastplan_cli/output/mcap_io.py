@@ -473,18 +473,12 @@ def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
             ("/ab_rotator", ab.encode()), ("/multibeam", mb.encode())]
 
 
-SECOND_NS = 1_000_000_000
-
-
 def encode_segment(seg) -> bytes:
+    from .foxglove import stamp
     return json.dumps({"kind": seg.kind, "observation": seg.observation, "label": seg.label,
                        "row": seg.row, "start_ns": seg.start_ns, "end_ns": seg.end_ns,
-                       "duration_s": seg.duration_s,
-                       "start_time": {"sec": seg.start_ns // SECOND_NS,
-                                      "nsec": seg.start_ns % SECOND_NS},
-                       "end_time": {"sec": seg.end_ns // SECOND_NS,
-                                    "nsec": seg.end_ns % SECOND_NS}},
-                      separators=(",", ":")).encode()
+                       "duration_s": seg.duration_s, "start_time": stamp(seg.start_ns),
+                       "end_time": stamp(seg.end_ns)}, separators=(",", ":")).encode()
 
 
 TF_PERIOD_NS = 1_000_000_000   # /tf and /scene at 1 Hz (or every sample at slower rates)

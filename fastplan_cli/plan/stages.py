@@ -475,12 +475,13 @@ def _chained(pieces: list[motion.Profile]) -> motion.Profile:
 
 
 def slow_over(length: float, windows: list[tuple[float, float]], v_fast: float, v_slow: float,
-              a_max: float, j_max: float) -> motion.Profile | None:
+              a_max: float, j_max: float) -> tuple[motion.Profile, float] | None:
     """A rest-to-rest path profile over ``length`` (m) that cruises at ``v_fast`` except
     within ``windows`` (path intervals), which it crosses at ``v_slow`` at most: each speed
     change at the limits, the slowing done before a window, the speeding up after it. A
-    stretch between windows too short to speed up and slow down again is crossed slowly too;
-    None when even the slow profile cannot stop in time."""
+    stretch between windows too short to speed up and slow down again is crossed slowly too.
+    Returns the profile and the path length crossed slowly (m); None when even the slow
+    profile cannot stop in time."""
     slow = [(max(0.0, lo), min(length, hi)) for lo, hi in windows if hi > lo]
     for _ in range(len(slow) + 2):
         regions, s = [], 0.0
@@ -493,7 +494,7 @@ def slow_over(length: float, windows: list[tuple[float, float]], v_fast: float, 
             regions.append([s, length, v_fast])
         got = _through(regions, v_fast, a_max, j_max)
         if not isinstance(got, int):
-            return got
+            return got, sum(hi - lo for lo, hi, v in regions if v == v_slow)
         if regions[got][2] == v_slow:
             return None
         slow = sorted(slow + [(regions[got][0], regions[got][1])])
@@ -511,21 +512,17 @@ def _through(regions, v_fast: float, a_max: float, j_max: float):
             pieces.append(up)
             p, v = up.end.p, vr
         v_next = regions[i + 1][2] if i + 1 < len(regions) else 0.0
-        if v_next < vr:
-            down = motion.velocity_min_time(motion.State(0.0, vr), v_next, 0.0, lim,
-                                            axis="feed").profile
-            cruise = end - p - down.end.p
-            if cruise < 0.0:
-                return i
-        else:
-            # (a window entered at its speed is left speeding up, wherever that starts)
-            cruise = max(0.0, end - p)
+        down = motion.velocity_min_time(motion.State(0.0, vr), v_next, 0.0, lim,
+                                        axis="feed").profile if v_next < vr else None
+        # (a window entered at its speed is left speeding up, wherever that starts)
+        cruise = end - p - down.end.p if down is not None else max(0.0, end - p)
+        if cruise < 0.0:
+            return i
         if cruise > 0.0:
             pieces.append(motion.Profile.from_phases(motion.State(p, vr), [cruise / vr], [0.0]))
             p += cruise
-        if v_next < vr:
-            down = motion.velocity_min_time(motion.State(p, vr), v_next, 0.0, lim,
-                                            axis="feed").profile
+        if down is not None:
+            down = replace(down, p=down.p + p)      # the same change, from where it starts
             pieces.append(down)
             p, v = down.end.p, v_next
     return _chained(pieces)
@@ -550,10 +547,11 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
     if slow:
         whole = motion.path_min_time(geom, feed_lim, axis="feed")
         full, sl = whole.scalar_limits, fastest.scalar_limits
-        windowed = slow_over(path.length, slow, full.v_max, sl.v_max,
-                             min(full.a_max, sl.a_max), min(full.j_max, sl.j_max))
-        if windowed is None:
+        got = slow_over(path.length, slow, full.v_max, sl.v_max, min(full.a_max, sl.a_max),
+                        min(full.j_max, sl.j_max))
+        if got is None:
             raise vibration.NoShaper("the path's stretches are too short to slow down over")
+        windowed, slowed_m = got
     if rigid_seg is None:
         prof = windowed or (fastest.plan.profile if path.length > 0 else None)
         T = prof.duration if prof is not None else 0.0
@@ -563,8 +561,8 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
         info = {"limited_by": "feed", "feed_min_s": fmin, "duration_s": T}
         if factor < 1.0:
             # (what info and the too-little-time message say of a slowed switch)
-            info.update(slowed_to=factor, slowed_over_m=sum(hi - lo for lo, hi in slow)
-                        if windowed is not None else path.length)
+            info.update(slowed_to=factor,
+                        slowed_over_m=slowed_m if windowed is not None else path.length)
         rigid_seg = _path_segment(kind, path, prof, T, t0_ns, m0, m1, config, observation, info)
     info = rigid_seg.info
     T, who = info["duration_s"], info["limited_by"]

@@ -412,7 +412,7 @@ def plan_transition(start: FeedState, target: Callable[[float], FeedState], lim,
         return ends[T]
 
     like = next((b for b in before if b.shape is not None
-                 and alike(_shape(*_axes(start, end_at(b.duration_s), r)[1:]), b.shape)),
+                 and alike(problem_shape(start, end_at(b.duration_s), r), b.shape)),
                 None)
     beta_guess = like.beta if like is not None else None
     T, beta = (like.duration_s if like is not None else guess_s), None
