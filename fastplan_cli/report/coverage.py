@@ -31,7 +31,7 @@ def beam_columns(topic) -> tuple[tuple, np.ndarray, np.ndarray]:
     return tuple(names), np.stack(ra, axis=1), np.stack(dec, axis=1)
 
 
-def requested_cells(plan) -> dict:
+def requested_observations(plan) -> dict:
     """Observation name -> the request's Observation, from the ``request.yaml`` attachment
     (empty when it is missing or no longer parses)."""
     from ..errors import FastplanError
@@ -73,7 +73,7 @@ def summary(plan, segs: list[dict]) -> dict:
     smallest and largest gap between neighbouring tracks, the pattern's rotation on the sky and
     whether the largest gap exceeds the beam's half-power width; and warnings."""
     topic = plan.topics.get("/beams")
-    requested = requested_cells(plan)
+    requested = requested_observations(plan)
     receiver = plan.config().get("receiver", {})
     hpbw = receiver.get("half_power_width")
     out: dict = {"maps": [], "warnings": []}

@@ -445,7 +445,7 @@ def _with_vibration(out: dict, metadata: dict) -> dict:
 
 def _modes(plan) -> dict:
     """Observation name -> its mode, from the plan's ``request.yaml`` (empty if it has none)."""
-    return {name: o.mode for name, o in coverage.requested_cells(plan).items()}
+    return {name: o.mode for name, o in coverage.requested_observations(plan).items()}
 
 
 def _segments_info(plan) -> list[dict]:

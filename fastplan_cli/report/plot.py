@@ -487,8 +487,8 @@ def _sky(ax, name, mode, target, t, ra, dec, segs):
 def _sky_figure(plt, curves, plan, segs):
     """The beam centre on the sky (``/feed`` ra, dec while observing, one sample a second)
     of each map (otf, basketweave, drift, onoff), a panel each."""
-    from .coverage import requested_cells
-    requested = requested_cells(plan)
+    from .coverage import requested_observations
+    requested = requested_observations(plan)
     t, ra, dec, names = curves.sky.columns()
     maps = [(n, o) for n, o in requested.items() if o.mode in SKY_MODES and
             np.any(names == n)]
