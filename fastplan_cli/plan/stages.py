@@ -224,19 +224,23 @@ class Stretch:
     ``T * factor``; one that scales more weakly (a cabin rotation that follows the sky path as
     well as the move) would take many such steps, so the exponent is measured from the last
     two steps (secant in log-log) and the step aimed SECANT_AIM of the way with it, at most
-    ``factor`` to the power 1 / MIN_EXPONENT. Once a step lands past the limit with room to
-    spare, the bracket between the longest failing and the shortest meeting duration is
-    halved (geometrically) until it is within STRETCH_TOL."""
+    ``factor`` to the power 1 / MIN_EXPONENT. A step that lands within STRETCH_TOL of the
+    limit (by that exponent) ends the search; one that lands past it with more room to
+    spare leaves a bracket between the longest failing and the shortest meeting duration,
+    which is halved (geometrically) until it is within STRETCH_TOL."""
 
     def __init__(self):
         self.fail: tuple[float, float] | None = None   # longest failing (T, factor)
         self.best: float | None = None                  # shortest meeting T
         self.best_at = None
+        self.exponent = 1.0       # how the factor scales with T, as last measured (<= 1)
 
     def step(self, T: float, factor: float, keep=None) -> float | None:
         if factor <= 1.0:
             if self.best is None or T < self.best:
                 self.best, self.best_at = T, keep
+                if factor >= 1.0 - STRETCH_TOL * self.exponent:
+                    return None
         else:
             before, self.fail = self.fail, (T, factor)
             if self.best is None:
@@ -246,14 +250,14 @@ class Stretch:
             return None
         return math.sqrt(lo * self.best)
 
-    @staticmethod
-    def _growth(T, factor, before) -> float:
+    def _growth(self, T, factor, before) -> float:
         step = max(factor, 1.0005)
         if before is not None:
             T1, f1 = before
             if T > T1 and f1 > factor > 1.0:
                 c = max(math.log(f1 / factor) / math.log(T / T1), MIN_EXPONENT)
                 if c < 1.0:
+                    self.exponent = c
                     step = max(step, math.exp(SECANT_AIM * math.log(factor) / c))
         return step
 
