@@ -79,14 +79,14 @@ def transitions(text):
         if s.kind != "transition":
             continue
         prev, nxt = segs[i - 1], segs[i + 1]
-        (ra1,), (de1,) = prev.sky(np.array([prev.end_ns]))
-        (ra2,), (de2,) = nxt.sky(np.array([nxt.start_ns]))
+        (ra1,), (de1,) = prev.sky.at(np.array([prev.end_ns]))
+        (ra2,), (de2,) = nxt.sky.at(np.array([nxt.start_ns]))
         ang = math.acos(min(1.0, math.sin(de1) * math.sin(de2) + math.cos(de1) * math.cos(de2)
                             * math.cos(ra1 - ra2)))
         floors.append(scans.floor_duration(ang * res.config.focal_surface_radius, lim))
         ours.append(s.duration_s)
-        v1 = np.linalg.norm(prev.feed(np.array([prev.end_ns])).v) * 1e3
-        v2 = np.linalg.norm(nxt.feed(np.array([nxt.start_ns])).v) * 1e3
+        v1 = np.linalg.norm(prev.feed.at(np.array([prev.end_ns])).v) * 1e3
+        v2 = np.linalg.norm(nxt.feed.at(np.array([nxt.start_ns])).v) * 1e3
         papers.append(paper_t2(v1, v2, lim.acceleration * 1e3))
     return ours, floors, papers
 

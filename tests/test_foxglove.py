@@ -292,7 +292,7 @@ def test_feed_path_follows_each_segment(cfg):
         n = -(-(seg.end_ns - seg.start_ns) // foxglove.PATH_STEP_NS) + 1
         assert len(pts) == n and ln["type"] == 0
         t = np.append(seg.start_ns + foxglove.PATH_STEP_NS * np.arange(n - 1), seg.end_ns)
-        np.testing.assert_allclose(pts, seg.feed(t).p, atol=5e-4)
+        np.testing.assert_allclose(pts, seg.feed.at(t).p, atol=5e-4)
         assert tuple(ln["color"].values()) == foxglove.SEGMENT_COLORS[seg.kind]
     # The strips join: each segment ends where the next begins.
     for a, b in zip(lines, lines[1:]):

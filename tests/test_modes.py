@@ -100,14 +100,14 @@ def test_transitions_continuous_short_and_within_limits(otf_ra):
         prev, nxt = segs[i - 1], segs[i + 1]
         for a, b in ((prev, seg), (seg, nxt)):
             t = np.array([b.start_ns])
-            x, y = a.feed(t), b.feed(t)
+            x, y = a.feed.at(t), b.feed.at(t)
             assert np.linalg.norm(x.p - y.p) < 1e-9
             assert np.linalg.norm(x.v - y.v) < 1e-9
             assert np.linalg.norm(x.a - y.a) < 1e-9
         # Floor: rest to rest over the sky-relative distance from the end of one row to the
         # start of the next, at the same limits.
-        end_ra, end_dec = prev.sky(np.array([prev.end_ns]))
-        st_ra, st_dec = nxt.sky(np.array([nxt.start_ns]))
+        end_ra, end_dec = prev.sky.at(np.array([prev.end_ns]))
+        st_ra, st_dec = nxt.sky.at(np.array([nxt.start_ns]))
         ang = math.acos(min(1.0, math.sin(end_dec[0]) * math.sin(st_dec[0]) + math.cos(end_dec[0])
                             * math.cos(st_dec[0]) * math.cos(end_ra[0] - st_ra[0])))
         floor = scans.floor_duration(ang * res.config.focal_surface_radius, lim)
@@ -118,7 +118,7 @@ def test_transitions_continuous_short_and_within_limits(otf_ra):
         assert rigid_s <= 1.25 * floor, (rigid_s, floor)
         assert rigid_s <= seg.duration_s < 54.0
         t = np.linspace(seg.start_ns, seg.end_ns, 200).astype(np.int64)
-        fs = seg.feed(t)
+        fs = seg.feed.at(t)
         assert np.max(np.linalg.norm(fs.a, axis=1)) <= lim.acceleration * (1 + 1e-9)
         assert np.max(np.linalg.norm(fs.j, axis=1)) <= lim.jerk * (1 + 1e-9)
         r = np.linalg.norm(fs.p, axis=1)
@@ -131,7 +131,7 @@ def pa_on_sky(plan, res, seg, t):
     sp = setpoints(plan, res.config, t, res.rule)
     north, east = [], []
     for k, tk in enumerate(t):
-        ra, dec = seg.sky(np.array([tk]))
+        ra, dec = seg.sky.at(np.array([tk]))
         path = scans.fit_sky(scans.SkyLine(float(ra[0]), float(dec[0]), int(tk)),
                              int(tk) - 5 * NS, int(tk) + 5 * NS, res.site,
                              plan_eop(plan), res.atmosphere, True)
@@ -209,7 +209,7 @@ def test_drift_crosses_at_mid_drift():
     d1 = next(s for s in plan.segments if s.kind == "observe" and s.observation == "b0329-drift")
     mid = (d1.start_ns + d1.end_ns) // 2
     t = np.array([d1.start_ns, mid, d1.end_ns - 1])
-    fs = d1.feed(t)
+    fs = d1.feed.at(t)
     assert np.max(np.linalg.norm(fs.v, axis=1)) == 0.0
     sp = setpoints(plan, res.config, t, res.rule)
     ra, dec = icrs_by_astropy(t, pointing(sp), plan.metadata)
@@ -219,7 +219,7 @@ def test_drift_crosses_at_mid_drift():
     assert abs((ra[2] - ra[0]) / ((t[2] - t[0]) / NS) - 7.2921e-5) < 2e-7
     np.testing.assert_allclose(sp.ra, ra, atol=0.5 * ARCSEC / math.cos(dec[0]))
     d2 = next(s for s in plan.segments if s.observation == "zenith-drift" and s.kind == "observe")
-    p = d2.feed(np.array([d2.start_ns])).p[0]
+    p = d2.feed.at(np.array([d2.start_ns])).p[0]
     np.testing.assert_allclose(p, [0, 0, -res.config.focal_surface_radius], atol=1e-9)
 
 
@@ -239,7 +239,7 @@ def test_onoff_sequence_and_offset():
     assert all(c.info["rigid_s"] < c.duration_s < 54.0 and c.info["limited_by"] == "vibration"
                for c in changes)
     off = obs_segs[1]
-    ra, dec = off.sky(np.array([off.start_ns]))
+    ra, dec = off.sky.at(np.array([off.start_ns]))
     # 30 arcmin east on the sky (a true angle along the great circle through the target).
     sep = math.acos(math.sin(dec[0]) * math.sin(obs.target.dec) + math.cos(dec[0])
                     * math.cos(obs.target.dec) * math.cos(ra[0] - obs.target.ra))

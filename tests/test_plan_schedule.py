@@ -44,7 +44,7 @@ def kinds(plan, observation=None):
 
 
 def at(seg, t_ns):
-    return seg.feed(np.array([t_ns], dtype=np.int64)).p[0]
+    return seg.feed.at(np.array([t_ns], dtype=np.int64)).p[0]
 
 
 # ------------------------------------------------------------------------------------------
@@ -143,14 +143,14 @@ def test_back_to_back_tracks_continue_without_stopping(tmp_path):
     assert a.start_ns == T11 and b.end_ns == T11 + 240 * NS
     # The feed's state is continuous through the boundary, and the same as one 4-min track.
     t = np.array([b.start_ns])
-    fa, fb = a.feed(t), b.feed(t)
+    fa, fb = a.feed.at(t), b.feed.at(t)
     for x, y in ((fa.p, fb.p), (fa.v, fb.v), (fa.a, fb.a)):
         assert np.allclose(x, y, rtol=0, atol=1e-12)
     whole, _ = plan_of(f"- {{name: w, mode: track, target: {M31}, start: 2026-12-13T11:00:00Z, "
                        "duration: 4 min}\n", tmp_path, "whole.yaml")
     w = next(s for s in whole.segments if s.kind == "observe")
     tt = np.linspace(T11, T11 + 240 * NS, 9).round().astype(np.int64)
-    assert np.allclose(b.feed(tt).p, w.feed(tt).p, rtol=0, atol=1e-9)
+    assert np.allclose(b.feed.at(tt).p, w.feed.at(tt).p, rtol=0, atol=1e-9)
     # Written: the boundary is on /segments; nothing else separates the two.
     out = tmp_path / "split.mcap"
     (tmp_path / "split.yaml").write_text("version: 1\nrate: 1 Hz\nobservations:\n" +

@@ -68,7 +68,7 @@ def test_drift_switch_slows_only_over_the_ramp(monkeypatch):
     uniform, _ = _switch(monkeypatch, False)
     assert seg.duration_s < 0.8 * uniform.duration_s
     t = np.linspace(seg.start_ns, seg.end_ns, 4001).round().astype(np.int64)
-    fs = seg.feed(t)
+    fs = seg.feed.at(t)
     za = np.arctan2(np.hypot(fs.p[:, 0], fs.p[:, 1]), -fs.p[:, 2])
     speed = np.linalg.norm(fs.v, axis=1)
     knot = math.radians(26.4)      # configs/fast.yaml: back_illumination_deg's first row

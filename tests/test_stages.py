@@ -43,7 +43,7 @@ def night():
 
 
 def states(seg, t_ns):
-    return seg.feed(np.asarray(t_ns, dtype=np.int64))
+    return seg.feed.at(np.asarray(t_ns, dtype=np.int64))
 
 
 def test_night_has_the_papers_sequence(night):

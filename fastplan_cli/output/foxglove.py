@@ -354,7 +354,7 @@ def path_points(segment, step_ns: int = PATH_STEP_NS) -> np.ndarray:
     end."""
     t = np.arange(segment.start_ns, segment.end_ns, step_ns, dtype=np.int64)
     t = np.append(t, np.int64(segment.end_ns))
-    return segment.feed(t).p
+    return segment.feed.at(t).p
 
 
 def encode_feed_path(t_ns: int, segments, step_ns: int = PATH_STEP_NS) -> bytes:

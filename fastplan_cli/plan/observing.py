@@ -24,8 +24,10 @@ from ..sky.scans import (SkyLine, alike, astro_target, build_transition, fit_sky
                          nearest_equivalent, offset, place_at, plan_shaped_transition,
                          plan_transition, position_angle_frame, problem_shape, settle_duration,
                          atco13_dirs)
-from .stages import (MARGIN, OBS_MARGIN_S, Stretch, angle_eval, ceil_ns, check_observation,
-                     check_slot, mechanism_limits, mechanism_peak, path_feed, start_termination)
+from .evaluators import (AlongLine, AnglePath, AngleWarp, FixedDirection, PathFeed,
+                         PlaneMove, Rest, SkyFeed, angle_eval)
+from .stages import (MARGIN, OBS_MARGIN_S, Stretch, ceil_ns, check_observation, check_slot,
+                     mechanism_limits, mechanism_peak, start_termination)
 from . import vibration
 from .timeline import NS, AngleState, FeedState, Segment, utc
 from ..input.request import AUTO
@@ -154,22 +156,9 @@ def within_hint(points: list, whole: str, obs, start_ns: int, res, eop) -> str:
 
 
 def _observe_segment(ctx: _Ctx, piece: _Piece) -> Segment:
-    feed = sky_feed_from(piece.path, ctx.r)
-    line = piece.line
-
-    def sky(t_ns):
-        return line.radec(t_ns)
-
     return Segment(kind="observe", observation=ctx.obs.name, start_ns=piece.start_ns,
-                   end_ns=piece.end_ns, feed=feed, multibeam=angle_eval(None, ctx.angle, 0),
-                   sky=sky, label=piece.label, row=piece.row, limits="observe")
-
-
-def sky_feed_from(path: ChebyshevPath, r: float):
-    def feed(t_ns):
-        v = path.evaluate(t_ns)[:, :, :3]
-        return FeedState(-r * v[0], -r * v[1], -r * v[2], -r * v[3])
-    return feed
+                   end_ns=piece.end_ns, feed=SkyFeed(piece.path, ctx.r),
+                   multibeam=angle_eval(None, ctx.angle, 0), sky=AlongLine(piece.line), label=piece.label, row=piece.row, limits="observe")
 
 
 def _state_at(ctx: _Ctx, line_at, t_ns: int) -> FeedState:
@@ -177,7 +166,7 @@ def _state_at(ctx: _Ctx, line_at, t_ns: int) -> FeedState:
     line = line_at(t_ns)
     path = fit_sky(line, t_ns - 5 * NS, t_ns + 5 * NS, ctx.res.site, ctx.eop,
                    ctx.res.atmosphere, False)
-    return sky_feed_from(path, ctx.r)(np.array([t_ns]))
+    return SkyFeed(path, ctx.r).at(np.array([t_ns]))
 
 
 def _multibeam_path(ctx: _Ctx, piece: _Piece, current: float) -> tuple[ChebyshevPath, float]:
@@ -229,13 +218,6 @@ def _map_rotation(ctx: _Ctx, row, t_ns: int) -> float:
                          ctx.rule.cabin_rotation(p))
     return _even_rotation(ctx, pose.cabin_rotation @ pose.ab_rotation, north, east,
                           ctx.obs.scan.direction)
-
-
-def _mb_eval(path: ChebyshevPath):
-    def ev(t_ns):
-        v = path.evaluate(np.asarray(t_ns, dtype=np.int64))[:, :, 0]
-        return AngleState(v[0], v[1], v[2], v[3])
-    return ev
 
 
 def _mb_state(path, t_ns) -> motion.State:
@@ -311,7 +293,7 @@ def _place(ctx: _Ctx, piece: _Piece, t: int, dur_ns: int, line_at, first: bool, 
     if not ctx.frame:
         return seg, None, m_cur
     mp, m_end = _multibeam_path(ctx, piece, m_cur)
-    return replace(seg, multibeam=_mb_eval(mp)), mp, m_end
+    return replace(seg, multibeam=AnglePath(mp)), mp, m_end
 
 
 SLOT_SLACK_S = 1e-3    # a transition's slot is this much longer than the duration planned
@@ -369,7 +351,7 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
             T = (t - t_end) / NS
             seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, False, last, m_cur)
             try:
-                built = build_transition(a, seg.feed(np.array([t])), s.lim, ctx.r, T, s.beta,
+                built = build_transition(a, seg.feed.at(np.array([t])), s.lim, ctx.r, T, s.beta,
                                          s.shaper, s.gain)
                 break
             except MotionError:
@@ -416,7 +398,7 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
     change_lim = cfg.feed_limits["switch" if obs.mode == "onoff" else "transition"]
     kind = "switch_focal" if obs.mode == "onoff" else "transition"
     t_end = prev.end_ns
-    a = prev.feed(np.array([t_end]))
+    a = prev.feed.at(np.array([t_end]))
 
     def target(T):
         return _state_at(ctx, line_at, t_end + ceil_ns(T))
@@ -442,7 +424,7 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
         trans_T = (t - t_end) / NS
         seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, False, last, m_cur)
         try:
-            built = build_transition(a, seg.feed(np.array([t])), lim, r, trans_T, beta, shaper,
+            built = build_transition(a, seg.feed.at(np.array([t])), lim, r, trans_T, beta, shaper,
                                      gain)
         except MotionError:
             if shaper is not None:
@@ -465,7 +447,7 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
             change = replace(change, info={**change.info, "rigid_s": rigid_T})
             tinfo["rigid_s"] = rigid_T
         if solved is not None:
-            solved[:] = [_Solved(problem_shape(a, seg.feed(np.array([t])), r), t - t_end, beta,
+            solved[:] = [_Solved(problem_shape(a, seg.feed.at(np.array([t])), r), t - t_end, beta,
                                  shaper, gain, lim, who, rigid_T)] + solved[:REUSED - 1]
         return change, seg, mp, m_end, tinfo
     raise InfeasibleError(f"observation {obs.name!r}: the {what} could not be fitted to a "
@@ -541,7 +523,7 @@ def plan_observation(obs, start_ns: int, res, eop, rule, angle: float) -> Observ
     first, last = pieces[0], pieces[-1]
     if vib is None:
         start, m1 = _start(ctx, first, mb_paths, angle, 0.0)
-    P1 = path_feed(last.path, r)
+    P1 = PathFeed(last.path, r)
     term = start_termination("termination", P1, last.end_ns, (last.end_ns - last.lo_ns) / NS,
                              cfg, obs.name, m_cur, rule, _own(vib, vibration.END_SHARE))
     m2 = m_cur
@@ -552,9 +534,9 @@ def plan_observation(obs, start_ns: int, res, eop, rule, angle: float) -> Observ
     if term is not None:
         segments.append(term)
     ready = segments[0].start_ns
-    p1 = np.asarray(segments[0].feed(np.array([ready])).p[0])
+    p1 = np.asarray(segments[0].feed.at(np.array([ready])).p[0])
     end = segments[-1].end_ns
-    p2 = np.asarray(segments[-1].feed(np.array([end])).p[0])
+    p2 = np.asarray(segments[-1].feed.at(np.array([end])).p[0])
     pre = None if vib is None else ctx.pre_budget
     return ObservationPlan(segments, ready, p1, float(m1), end, p2, float(m2), info,
                            first.start_ns, pre)
@@ -576,7 +558,7 @@ def _start(ctx: _Ctx, first: _Piece, mb_paths: list, angle: float, share: float)
     """The start segment along the first piece's own path (Section 3.1) or None, its
     multibeam ramped to the piece's angle, and the angle it starts from at rest; with a
     vibration model its own oscillation at most ``share`` of the limit."""
-    start = start_termination("start", path_feed(first.path, ctx.r), first.start_ns,
+    start = start_termination("start", PathFeed(first.path, ctx.r), first.start_ns,
                               (first.start_ns - first.lo_ns) / NS, ctx.cfg, ctx.obs.name, angle,
                               ctx.rule, _own(ctx.res.vibration, share))
     if start is not None and ctx.frame:
@@ -671,7 +653,7 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
             return seg, traced(seg, tr_s, T_s)
 
         def admit(seg, t_):
-            fs = seg.feed(seg.start_ns + np.round(t_.t * NS).astype(np.int64))
+            fs = seg.feed.at(seg.start_ns + np.round(t_.t * NS).astype(np.int64))
             return None if mechanism_peak(fs, ctx.cfg, ctx.rule)[0].factor > 1.0 else (seg, t_)
         return vibration.Built(None, finish, None, admit)
 
@@ -701,17 +683,11 @@ def _ramp_multibeam(ctx, seg: Segment, path, edge_ns: int, is_start: bool):
                                               axis="multibeam").profile
         shift = st.p
 
-    def ev(t_ns, prof=prof, shift=shift):
-        t = np.asarray(t_ns, dtype=np.int64)
-        u = (T + (t - edge_ns) / NS) if is_start else (t - edge_ns) / NS
-        x = prof.at(np.clip(u, 0.0, T))
-        return AngleState(x.p + shift, x.v, x.a, x.j)
-
     rest = float(shift + (prof.p[0] if is_start else prof.end.p))
     if np.abs(rest) > ctx.cfg.multibeam.range:
         raise InfeasibleError(f"observation {ctx.obs.name!r}: the multibeam would leave its range "
                               "while ramping", observation=ctx.obs.name, mechanism="multibeam")
-    return replace(seg, multibeam=ev), rest
+    return replace(seg, multibeam=AngleWarp(prof, edge_ns, T, is_start, shift)), rest
 
 
 def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, piece):
@@ -719,12 +695,8 @@ def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, pi
     check_slot(f"{kind} of {ctx.obs.name!r}", T, t0, t1)
     if mb is not None:
         check_slot(f"{kind} of {ctx.obs.name!r} (multibeam)", mb.duration, t0, t1)
-
-    def feed(t_ns):
-        return tr.state((np.asarray(t_ns, dtype=np.int64) - t0) / NS)
-
     mbe = angle_eval(mb, m_cur, t0) if mb is not None else angle_eval(None, ctx.angle, t0)
-    return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1, feed=feed,
+    return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1, feed=PlaneMove(tr, t0),
                    multibeam=mbe, row=piece.row, label=None,
                    limits="switch" if kind == "switch_focal" else "transition",
                    info={"limited_by": who, "duration_s": T})
@@ -820,20 +792,10 @@ def _plan_drift(ctx: _Ctx, start_ns: int) -> ObservationPlan:
         raw = beams.mechanism_angle(R_feed, north, east, ctx.rotation)
         m = float(nearest_equivalent(raw, ctx.angle, cfg.multibeam.range)[0])
 
-    def feed(t_ns):
-        n = np.asarray(t_ns).size
-        z = np.zeros((n, 3))
-        return FeedState(np.tile(p, (n, 1)), z, z, z)
-
-    def sky(t_ns, az=az, zd=zd):
-        t = np.asarray(t_ns, dtype=np.int64)
-        ra, dec = astro.observed_to_icrs(np.full(t.size, float(az)), np.full(t.size, float(zd)),
-                                         t, site, eop, atm)
-        return np.asarray(ra, dtype=float).ravel(), np.asarray(dec, dtype=float).ravel()
-
     seg = Segment(kind="observe", observation=obs.name, start_ns=start_ns,
-                  end_ns=start_ns + dur_ns, feed=feed, multibeam=angle_eval(None, m, start_ns),
-                  sky=sky, limits="observe")
+                  end_ns=start_ns + dur_ns, feed=Rest(p),
+                  multibeam=angle_eval(None, m, start_ns),
+                  sky=FixedDirection(az, zd, site, eop, atm), limits="observe")
     check_observation(seg.feed, seg.start_ns, seg.end_ns, cfg, obs.name, ctx.rule)
     pre = None if res.vibration is None else res.vibration.limit
     return ObservationPlan([seg], start_ns, p, m, seg.end_ns, p, m, {}, start_ns, pre)

@@ -668,14 +668,14 @@ def setpoints(plan: Plan, config: Config, t_ns: np.ndarray, rule) -> Setpoints:
     for k in unique(idx):
         seg = plan.segments[k]
         sel = np.nonzero(idx == k)[0]
-        fs = seg.feed(t_ns[sel])
+        fs = seg.feed.at(t_ns[sel])
         p[sel], v[sel], a[sel], j[sel] = fs.p, fs.v, fs.a, fs.j
-        ms = seg.multibeam(t_ns[sel])
+        ms = seg.multibeam.at(t_ns[sel])
         mb[:, sel] = ms.angle, ms.rate, ms.accel, ms.jerk
         lim = config.feed_limits[seg.limits]
         feed_limit[sel] = lim.speed, lim.acceleration, lim.jerk
         if seg.sky is not None:
-            ra[sel], dec[sel] = seg.sky(t_ns[sel])
+            ra[sel], dec[sel] = seg.sky.at(t_ns[sel])
         for i in sel.tolist():
             kinds[i], names[i], limits[i] = seg.kind, seg.observation, seg.limits
     ms = mechanism_states(p, v, a, j, config.geometry, rule, config.masses)

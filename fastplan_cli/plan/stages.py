@@ -27,9 +27,10 @@ from ..mechanisms.states import STENCIL_S, mechanism_states
 from ..mechanisms.rotations import rotation_angle
 from ..motion import shaping
 from . import vibration
-from ..sky.paths import ChebyshevPath
-from .timeline import NS, AngleState, FeedState, Segment
+from .timeline import NS, FeedState, Segment
 from ..units import beyond
+from .evaluators import (PathFeed, PathMove, Rest, TimeWarp, along, angle_eval, shifted,
+                         tau_samples, warped)
 
 CHECK_STEP_S = 0.25      # sampling of the duration search's limit checks
 MARGIN = 0.995           # the search keeps derived peaks below this fraction of each limit
@@ -301,32 +302,11 @@ def _stretch(T0: float, first_limiter: str, evaluate: Callable[[float, np.ndarra
 # Segments
 
 
-def angle_eval(profile: motion.Profile | None, value: float, t0_ns: int):
-    """Multibeam angle from a profile started at ``t0_ns`` (held at its end), or constant."""
-    if profile is None:
-        def constant(t_ns):
-            return AngleState.constant(value, np.asarray(t_ns).size)
-        return constant
-    T = profile.duration
-
-    def ev(t_ns):
-        u = np.clip((np.asarray(t_ns, dtype=np.int64) - t0_ns) / NS, 0.0, T)
-        x = profile.at(u)
-        return AngleState(x.p, x.v, x.a, x.j)
-    return ev
-
-
 def hold(position: np.ndarray, angle: float, t0_ns: int, t1_ns: int, observation: str) -> Segment:
     """At rest at ``position`` on [t0_ns, t1_ns)."""
-    p = np.asarray(position, dtype=float)
-
-    def feed(t_ns):
-        n = np.asarray(t_ns).size
-        z = np.zeros((n, 3))
-        return FeedState(np.tile(p, (n, 1)), z, z, z)
-
     return Segment(kind="hold", observation=observation, start_ns=t0_ns, end_ns=t1_ns,
-                   feed=feed, multibeam=angle_eval(None, angle, t0_ns), limits="observe")
+                   feed=Rest(np.asarray(position, dtype=float)),
+                   multibeam=angle_eval(None, angle, t0_ns), limits="observe")
 
 
 @dataclass(frozen=True)
@@ -346,34 +326,18 @@ def _path_segment(kind, path, prof: motion.Profile | None, T: float, t0_ns: int,
     mb = motion.fixed_duration(motion.State(m0), motion.State(m1),
                                mechanism_limits(config.multibeam), T,
                                axis="multibeam").profile if m1 != m0 else None
-
-    def feed(t_ns):
-        u = np.clip((np.asarray(t_ns, dtype=np.int64) - t0_ns) / NS, 0.0, T)
-        if prof is None:
-            z = np.zeros(u.size)
-            return path.state(z, z, z, z)
-        x = prof.at(u)
-        return path.state(np.clip(x.p, 0.0, path.length), x.v, x.a, x.j)
-
     end_ns = t0_ns + ceil_ns(T)
     check_slot(f"{kind} move of {observation!r}", T if prof is None else prof.duration, t0_ns,
                end_ns)
     return Segment(kind=kind, observation=observation, start_ns=t0_ns, end_ns=end_ns,
-                   feed=feed, multibeam=angle_eval(mb, m0, t0_ns), limits="switch",
+                   feed=PathMove(path, prof, T, t0_ns), multibeam=angle_eval(mb, m0, t0_ns),
+                   limits="switch",
                    info=info)
 
 
 def _path_profile(geom, feed_lim, T: float):
     return motion.path_fixed_duration(geom, feed_lim, T, axis="feed").plan.profile \
         if geom.length_m > 0 else None
-
-
-def _path_state(path, prof, T, u):
-    if prof is None:
-        z = np.zeros(u.size)
-        return path.state(z, z, z, z)
-    x = prof.at(np.clip(u, 0.0, T))
-    return path.state(np.clip(x.p, 0.0, path.length), x.v, x.a, x.j)
 
 
 def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, observation: str,
@@ -407,7 +371,7 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
             T0, who, amount = t, name, change
 
     def evaluate(T, u):
-        return _path_state(path, _path_profile(geom, feed_lim, T), T, u)
+        return along(path, _path_profile(geom, feed_lim, T), T, u)
 
     T, who = _stretch(T0, who, evaluate, config, rule, observation, f"{kind} move")
     prof = _path_profile(geom, feed_lim, T)
@@ -599,12 +563,12 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
             sprof, base = shaping.convolve(prof, S), prof
 
         def admit(s, tr):
-            fs = s.feed(s.start_ns + np.round(tr.t * NS).astype(np.int64))
+            fs = s.feed.at(s.start_ns + np.round(tr.t * NS).astype(np.int64))
             peak, _ = mechanism_peak(fs, config, rule)
             if peak.factor <= 1.0:
                 return s, tr
             Ts, swho = _stretch(sprof.duration * peak.factor, peak.mechanism,
-                                lambda Tt, u: _path_state(path, at(Tt, S), Tt, u), config, rule,
+                                lambda Tt, u: along(path, at(Tt, S), Tt, u), config, rule,
                                 observation, f"shaped {kind} move")
             return make(at(Ts, S), Ts, swho)
         return vibration.Built(sprof, lambda: make(sprof, sprof.duration, "vibration"), base,
@@ -674,23 +638,13 @@ def switch(p0: np.ndarray, p1: np.ndarray, t0_ns: int, m0: float, m1: float, con
     return segs
 
 
-def path_feed(path: ChebyshevPath, radius: float):
-    """Feed state opposite a fitted direction path, as a function of float seconds from the
-    path's origin: ``p = -r s(tau)`` and its derivatives, shape (4, N, 3)."""
-
-    def at(tau_s):
-        return -radius * path.evaluate_s(tau_s)[:, :, :3]
-
-    return at
-
-
-def check_observation(feed: Callable[[np.ndarray], FeedState], start_ns: int, end_ns: int,
-                      config: Config, observation: str, rule) -> None:
-    """An observing segment cannot be stretched: its derived mechanisms must fit as they are.
+def check_observation(feed, start_ns: int, end_ns: int, config: Config, observation: str,
+                      rule) -> None:
+    """An observing segment (``feed``: its feed evaluator) cannot be stretched: its derived mechanisms must fit as they are.
     Checked every 10 s (the motion of tracks and scans is slow and smooth)."""
     n = max(2, int((end_ns - start_ns) / (10 * NS)) + 1)
     t = np.linspace(start_ns, end_ns, n).round().astype(np.int64)
-    fs = feed(t)
+    fs = feed.at(t)
     ms = mechanism_states(fs.p, fs.v, fs.a, fs.j, config.geometry, rule, config.masses)
     cab, ab = config.cabin, config.ab_rotator
     _, rates = ropes(ms, config)
@@ -741,15 +695,7 @@ def check_observation(feed: Callable[[np.ndarray], FeedState], start_ns: int, en
                 observation=observation, mechanism=mech, quantity=qty, value=peak, limit=limit)
 
 
-def _warp(P: Callable, tau: motion.Samples) -> FeedState:
-    """Feed state along a path P(tau) traversed with a time warp tau(t) (chain rule)."""
-    D = P(tau.p)
-    td, tdd, tddd = (x[:, None] for x in (tau.v, tau.a, tau.j))
-    return FeedState(D[0], D[1] * td, D[2] * td**2 + D[1] * tdd,
-                     D[3] * td**3 + 3 * D[2] * td * tdd + D[1] * tddd)
-
-
-def _warp_limits(P: Callable, tau0: float, lim: AxisLimits) -> motion.Limits | None:
+def _warp_limits(P: PathFeed, tau0: float, lim: AxisLimits) -> motion.Limits | None:
     """Limits on the warp tau(t) such that the feed's |a| and |j| stay within ``lim`` while
     tau' <= 1: |a| <= |P''| + |P'| tau'', |j| <= |P'''| + 3 |P''| tau'' + |P'| tau'''."""
     D = P(np.array([tau0]))[:, 0]
@@ -764,15 +710,7 @@ def _warp_limits(P: Callable, tau0: float, lim: AxisLimits) -> motion.Limits | N
     return motion.Limits(1.0, a_t, j_t)
 
 
-def _tau_samples(prof: motion.Profile, u, edge_tau: float, is_start: bool) -> motion.Samples:
-    """The warp's samples anchored at the observation's edge: tau = edge_tau at the end of a
-    start, at the beginning of a termination (a shaped termination's profile starts at -c)."""
-    x = prof.at(u)
-    off = prof.end.p if is_start else prof.start.p
-    return motion.Samples(x.t, edge_tau + x.p - off, x.v, x.a, x.j)
-
-
-def _edge_zenith(kind: str, P: Callable, edge_tau: float, reach_s: float, config: Config,
+def _edge_zenith(kind: str, P: PathFeed, edge_tau: float, reach_s: float, config: Config,
                  observation: str) -> None:
     """A start (termination) segment runs along the observation's own path for ``reach_s``
     seconds of it before (after) the observation, so it can pass the zenith-angle limit while
@@ -805,7 +743,7 @@ def _edge_zenith(kind: str, P: Callable, edge_tau: float, reach_s: float, config
         quantity="zenith_angle", value=float(z.max()), limit=lim)
 
 
-def _warp_segment(kind: str, P: Callable, prof: motion.Profile, edge_ns: int, edge_tau: float,
+def _warp_segment(kind: str, P: PathFeed, prof: motion.Profile, edge_ns: int, edge_tau: float,
                   m: float, observation: str, info: dict, config: Config) -> Segment:
     T = prof.duration
     dur_ns = ceil_ns(T)
@@ -815,18 +753,12 @@ def _warp_segment(kind: str, P: Callable, prof: motion.Profile, edge_ns: int, ed
     # -c: the reach is the warp's whole travel).
     _edge_zenith(kind, P, edge_tau, float(prof.end.p - prof.start.p), config, observation)
     check_slot(f"{kind} segment of {observation!r}", T, t0, t0 + dur_ns)
-
-    def feed(t_ns):
-        t = np.asarray(t_ns, dtype=np.int64)
-        # Measured from the observation edge so that the edge itself is exact.
-        u = np.clip((T if is_start else 0.0) + (t - edge_ns) / NS, 0.0, T)
-        return _warp(P, _tau_samples(prof, u, edge_tau, is_start))
-
     return Segment(kind=kind, observation=observation, start_ns=t0, end_ns=t0 + dur_ns,
-                   feed=feed, multibeam=angle_eval(None, m, t0), limits=kind, info=info)
+                   feed=TimeWarp(P, prof, edge_ns, edge_tau, is_start),
+                   multibeam=angle_eval(None, m, t0), limits=kind, info=info)
 
 
-def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, config: Config,
+def start_termination(kind: str, P: PathFeed, edge_ns: int, edge_tau: float, config: Config,
                       observation: str, m: float, rule,
                       budget: vibration.Budget | None = None) -> Segment | None:
     """Start segment (ending at ``edge_ns``, the observation's start) or termination (starting
@@ -849,7 +781,7 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
         return motion.velocity_fixed_duration(s0, v1, 0.0, wl, T, axis="feed").profile
 
     def evaluate(prof_at):
-        return lambda T, u: _warp(P, _tau_samples(prof_at(T), u, edge_tau, is_start))
+        return lambda T, u: warped(P, tau_samples(prof_at(T), u, edge_tau, is_start))
 
     T, who = _stretch(first.profile.duration, "feed", evaluate(warp), config, rule, observation,
                       f"{kind} segment", max_s=0.5 * OBS_MARGIN_S)
@@ -878,7 +810,7 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
             return sprof if Tt == sprof.duration else shaping.convolve(warp(Tt - S.duration), S)
 
         def admit(s, tr):
-            fs = s.feed(s.start_ns + np.round(tr.t * NS).astype(np.int64))
+            fs = s.feed.at(s.start_ns + np.round(tr.t * NS).astype(np.int64))
             peak, _ = mechanism_peak(fs, config, rule)
             if peak.factor <= 1.0:
                 return s, tr
@@ -898,7 +830,5 @@ def shift(seg: Segment, dt_ns: int) -> Segment:
     """The same segment ``dt_ns`` later (its evaluators see the original times)."""
     if dt_ns == 0:
         return seg
-    feed, mb = seg.feed, seg.multibeam
     return replace(seg, start_ns=seg.start_ns + dt_ns, end_ns=seg.end_ns + dt_ns,
-                   feed=lambda t: feed(np.asarray(t, dtype=np.int64) - dt_ns),
-                   multibeam=lambda t: mb(np.asarray(t, dtype=np.int64) - dt_ns))
+                   feed=shifted(seg.feed, dt_ns), multibeam=shifted(seg.multibeam, dt_ns))

@@ -8,7 +8,7 @@ maths, measured from the segment's own start.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -49,12 +49,19 @@ class AngleState:
         return cls(np.full(n, value), z, z, z)
 
 
+class Evaluator(Protocol):
+    """A segment's feed, multibeam or sky state at integer-ns instants."""
+
+    def at(self, t_ns): ...
+
+
 @dataclass(frozen=True)
 class Segment:
     """One piece of the plan, valid on ``[start_ns, end_ns)``.
 
-    ``feed(t_ns)`` gives the feed's exact state; ``sky(t_ns)`` the ICRS (ra, dec) of the beam
-    centre on observing segments (else None); ``multibeam(t_ns)`` the multibeam angle state.
+    Its evaluators (plan/evaluators.py, frozen values): ``feed.at(t_ns)`` gives the feed's
+    exact state; ``sky.at(t_ns)`` the ICRS (ra, dec) of the beam centre on observing segments
+    (else None); ``multibeam.at(t_ns)`` the multibeam angle state.
     ``limits`` names the feed-limit set of the config that applies (observe, start, ...);
     ``info`` carries what a reader of the plan wants to know (e.g. which mechanism set the
     duration of a switch). ``trace``: the cabin-centre acceleration the suspension model was
@@ -65,9 +72,9 @@ class Segment:
     observation: str
     start_ns: int
     end_ns: int
-    feed: Callable[[np.ndarray], FeedState]
-    multibeam: Callable[[np.ndarray], AngleState]
-    sky: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+    feed: Evaluator
+    multibeam: Evaluator
+    sky: Evaluator | None = None
     label: str | None = None
     row: int | None = None
     limits: str = "observe"

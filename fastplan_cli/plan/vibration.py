@@ -172,7 +172,7 @@ def trace(seg: Segment, t_s: np.ndarray, config, rule, states: bool = False):
     states and mechanism states computed on the way (with the config's masses, for limit
     checks on the same samples)."""
     t_ns = seg.start_ns + np.round(np.asarray(t_s) * NS).astype(np.int64)
-    fs = seg.feed(t_ns)
+    fs = seg.feed.at(t_ns)
     ms = mechanism_states(fs.p, fs.v, fs.a, fs.j, config.geometry, rule,
                           config.masses if states else None)
     tr = Trace((t_ns - seg.start_ns) / NS, ms.cabin_accel)
