@@ -11,7 +11,7 @@ import hashlib
 import importlib.resources
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +21,8 @@ from ..errors import Problem, RequestError
 from ..mechanisms.chain import FeedOrientation, Geometry
 from ..mechanisms.statics import MassModel, Part
 from ..sky.beams import Receiver
+from . import limits
+from .limits import LimitTable
 from .loader import load_nodes
 
 BUNDLED = ("fast",)
@@ -123,6 +125,15 @@ class Config:
     source: str                 # where it came from (bundled name or path)
     raw: bytes                  # the file's bytes
     vibration: Vibration | None = None   # None: plan for a rigid cabin (vibration: off)
+    # Every limit above as one table (input/limits.py), derived from the fields at
+    # construction (dataclasses.replace builds it anew).
+    limit_table: LimitTable = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "limit_table", limits.build(
+            feed_limits=self.feed_limits, max_zenith_angle=self.max_zenith_angle,
+            cabin=self.cabin, ab_rotator=self.ab_rotator, multibeam=self.multibeam,
+            winch=self.winch, tension_min=self.tension_min, tension_max=self.tension_max))
 
     def to_json(self) -> dict:
         """The resolved configuration in SI, as attached to every plan (``config.json``)."""

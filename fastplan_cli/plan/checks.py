@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..input import limits
 from ..input.config import Config
 from ..units import beyond
 
@@ -45,7 +46,7 @@ class Violation:
         return f"{where} is {value} {self.unit}, beyond its limit of {limit} {self.unit}"
 
 
-_DEG = 180.0 / math.pi
+_DEG = limits.DEG
 
 
 def violations(sp, config: Config, continuity=None) -> list[Violation]:
@@ -69,64 +70,50 @@ def violations(sp, config: Config, continuity=None) -> list[Violation]:
                                  quantity, float(values[i]), float(limit[i]), unit, scale,
                                  warn_only))
 
+    table = config.limit_table
     kinds = np.asarray(sp.limits)
-    fl = config.feed_limits
-    for name, lim_of in (("speed", lambda L: L.speed), ("acceleration", lambda L: L.acceleration),
-                         ("jerk", lambda L: L.jerk)):
+    for k, vec in enumerate((sp.v, sp.a, sp.j), start=1):
+        rows = [r for r in table if r.feed_set is not None and r.power == k]
         lim = np.zeros(len(kinds))
-        for k, L in fl.items():
-            lim[kinds == k] = lim_of(L)
-        vec = {"speed": sp.v, "acceleration": sp.a, "jerk": sp.j}[name]
-        unit = {"speed": "mm/s", "acceleration": "mm/s^2", "jerk": "mm/s^3"}[name]
-        check(np.linalg.norm(vec, axis=1), lim, "feed", name, unit, 1e3)
-    check(sp.zenith_angle, config.max_zenith_angle, "feed", "zenith angle", "deg", _DEG)
-    cab = config.cabin
-    check(sp.cabin_tilt, cab.range, "cabin", "tilt", "deg", _DEG)
-    check(sp.cabin_omega[:, 0], cab.limits.speed, "cabin", "angular rate", "deg/s", _DEG)
-    check(sp.cabin_omega[:, 1], cab.limits.acceleration, "cabin", "angular acceleration",
-          "deg/s^2", _DEG)
-    check(sp.cabin_omega[:, 2], cab.limits.jerk, "cabin", "angular jerk", "deg/s^3", _DEG)
-    ab = config.ab_rotator
-    for axis, name in ((0, "A"), (1, "B")):
-        check(np.abs(sp.ab[0, :, axis]), ab.range, f"A-B rotator axis {name}", "angle", "deg",
-              _DEG)
-        check(np.abs(sp.ab[1, :, axis]), ab.limits.speed, f"A-B rotator axis {name}", "rate",
-              "deg/s", _DEG)
-        check(np.abs(sp.ab[2, :, axis]), ab.limits.acceleration, f"A-B rotator axis {name}",
-              "acceleration", "deg/s^2", _DEG)
-        check(np.abs(sp.ab[3, :, axis]), ab.limits.jerk, f"A-B rotator axis {name}", "jerk",
-              "deg/s^3", _DEG)
-    mb = config.multibeam
-    for k, (q, unit) in enumerate((("angle", "deg"), ("rate", "deg/s"),
-                                   ("acceleration", "deg/s^2"), ("jerk", "deg/s^3"))):
-        lim = (mb.range, mb.limits.speed, mb.limits.acceleration, mb.limits.jerk)[k]
-        check(np.abs(sp.multibeam[k]), lim, "multibeam", q, unit, _DEG)
-    from .stages import winch_checks
-    for q, values, lim, unit, scale, _ in winch_checks(sp.winch, config):
-        over = np.abs(values) > lim * (1 + SLACK)          # NaN (no equilibrium): not here
+        for r in rows:
+            lim[kinds == r.feed_set] = r.limit
+        check(np.linalg.norm(vec, axis=1), lim, "feed", rows[0].quantity, rows[0].unit,
+              rows[0].scale)
+    zenith = table.row("feed", "zenith angle")
+    check(sp.zenith_angle, zenith.limit, "feed", zenith.quantity, zenith.unit, zenith.scale)
+    sampled = limits.values(sp.cabin_omega, sp.cabin_tilt, sp.ab, sp.winch, sp.multibeam)
+    for r in table:
+        if r.key not in sampled:
+            continue
+        if not r.per_rope:
+            check(np.abs(sampled[r.key]), r.limit, r.mechanism, r.quantity, r.unit, r.scale)
+            continue
+        values = sampled[r.key]
+        over = np.abs(values) > r.limit * (1 + SLACK)          # NaN (no equilibrium): not here
         if np.any(over):
             i = int(np.argmax(np.any(over, axis=1)))
             k = int(np.argmax(np.where(np.isnan(values[i]), -np.inf, np.abs(values[i]))))
             out.append(Violation(int(sp.t_ns[i]), sp.observation[i], sp.segment[i],
-                                 f"winch {k + 1}", q, float(abs(values[i, k])), lim, unit,
-                                 scale))
+                                 f"winch {k + 1}", r.quantity, float(abs(values[i, k])),
+                                 r.limit, r.unit, r.scale))
     tensions = np.asarray(sp.tensions)
+    floor = table.row("cable robot", "smallest cable tension")
     slack = ~np.all(np.isfinite(tensions), axis=1)
     if np.any(slack):
         i = int(np.argmax(slack))
         k = int(np.argmax(~np.isfinite(tensions[i])))
         out.append(Violation(int(sp.t_ns[i]), sp.observation[i], sp.segment[i],
                              f"cable {k + 1}", "tension (no static equilibrium: a rope would go "
-                             "slack)", math.nan, config.tension_min, "kN", 1e-3))
+                             "slack)", math.nan, floor.limit, floor.unit, floor.scale))
     finite = np.where(np.isfinite(tensions), tensions, np.nan)
     warn = config.tension_check == "warn"
     with np.errstate(invalid="ignore"):
         lo = np.nanmin(np.where(slack[:, None], np.inf, finite), axis=1)
         hi = np.nanmax(np.where(slack[:, None], -np.inf, finite), axis=1)
-    check(lo, config.tension_min, "cable robot", "smallest cable tension", "kN", 1e-3,
-          below=True, warn_only=warn)
-    check(hi, config.tension_max, "cable robot", "largest cable tension", "kN", 1e-3,
-          warn_only=warn)
+    for r, values in ((table.row("cable robot", "smallest cable tension"), lo),
+                      (table.row("cable robot", "largest cable tension"), hi)):
+        check(values, r.limit, r.mechanism, r.quantity, r.unit, r.scale, below=r.below,
+              warn_only=warn)
     if sp.residual is not None:
         # The modelled suspension oscillation (plan/vibration.py) while observing.
         observing = np.asarray(sp.segment) == "observe"

@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from .. import motion
+from ..input import limits
 from ..input.config import AxisLimits, Config, MechanismLimits
 from ..errors import InfeasibleError
 from ..mechanisms import chain, statics
@@ -170,43 +171,30 @@ def ropes(ms, config: Config, stride: int | None = None):
     return st, rates
 
 
-def winch_checks(rates, config: Config) -> list[tuple]:
-    """``(quantity, values, limit, unit, scale, power of 1/T)`` of each winch limit: how the
-    value scales when a motion's duration T is stretched (tension and power with the payout
-    rate, as 1/T)."""
-    w = config.winch
-    return [("payout rate", rates.payout_rate, w.payout_rate, "m/s", 1.0, 1),
-            ("payout acceleration", rates.payout_accel, w.payout_acceleration, "m/s^2", 1.0, 2),
-            ("tension rate", rates.tower_tension_rate, w.tension_rate, "kN/s", 1e-3, 1),
-            ("power", rates.winch_power, w.power, "kW", 1e-3, 1)]
-
-
 def mechanism_peak(fs: FeedState, config: Config, rule, ms=None) -> tuple[Peak, list]:
-    """The stretch factor needed for the derived mechanisms along the sampled feed states:
-    rates scale as 1/T, accelerations as 1/T^2, jerks as 1/T^3. Also returns range problems
-    (which no stretch can fix). ``ms``: the mechanism states of ``fs`` (with the config's
+    """The stretch factor needed for the derived mechanisms (the limit table's rows the feed's
+    pose drives) along the sampled feed states: rates scale as 1/T, accelerations as 1/T^2,
+    jerks as 1/T^3. Also returns range problems (which no stretch can fix): ``(mechanism,
+    quantity, value, limit)``. ``ms``: the mechanism states of ``fs`` (with the config's
     masses), if already computed."""
     if ms is None:
         ms = mechanism_states(fs.p, fs.v, fs.a, fs.j, config.geometry, rule, config.masses)
-    cab, ab = config.cabin, config.ab_rotator
     _, rates = ropes(ms, config)
-    # A sample without an equilibrium (NaN) is the tension check's to report, not a stretch.
-    winch = max((_ratio(np.nan_to_num(v), lim) ** (1 / k)
-                 for _, v, lim, _, _, k in winch_checks(rates, config)), default=0.0)
-    cands = [(winch, "winch"),
-        (max(_ratio(ms.cabin_omega[:, 0], cab.limits.speed),
-             _ratio(ms.cabin_omega[:, 1], cab.limits.acceleration) ** 0.5,
-             _ratio(ms.cabin_omega[:, 2], cab.limits.jerk) ** (1 / 3)), "cabin")]
-    for k, name in ((0, "A-B rotator axis A"), (1, "A-B rotator axis B")):
-        cands.append((max(_ratio(ms.ab[1, :, k], ab.limits.speed),
-                          _ratio(ms.ab[2, :, k], ab.limits.acceleration) ** 0.5,
-                          _ratio(ms.ab[3, :, k], ab.limits.jerk) ** (1 / 3)), name))
-    factor, who = max(cands)
+    sampled = limits.values(ms.cabin_omega, ms.pose.cabin_tilt, ms.ab, rates)
+    worst: dict[str, float] = {}
     ranges = []
-    if np.max(np.abs(ms.ab[0])) > ab.range:
-        ranges.append(("A-B rotator", "angle", float(np.max(np.abs(ms.ab[0]))), ab.range))
-    if np.max(ms.pose.cabin_tilt) > cab.range:
-        ranges.append(("cabin", "tilt", float(np.max(ms.pose.cabin_tilt)), cab.range))
+    for row in config.limit_table.derived():
+        v = sampled[row.key]
+        if row.power == 0:
+            peak = float(np.max(np.abs(v)))
+            if peak > row.limit:
+                ranges.append((row.mechanism, row.quantity, peak, row.limit))
+            continue
+        # A sample without an equilibrium (NaN) is the tension check's to report, not a
+        # stretch.
+        ratio = _ratio(np.nan_to_num(v) if row.per_rope else v, row.limit) ** (1 / row.power)
+        worst[row.mechanism] = max(worst.get(row.mechanism, 0.0), ratio)
+    factor, who = max((f, name) for name, f in worst.items())
     return Peak(factor / MARGIN, who), ranges
 
 
@@ -640,59 +628,39 @@ def switch(p0: np.ndarray, p1: np.ndarray, t0_ns: int, m0: float, m1: float, con
 
 def check_observation(feed, start_ns: int, end_ns: int, config: Config, observation: str,
                       rule) -> None:
-    """An observing segment (``feed``: its feed evaluator) cannot be stretched: its derived mechanisms must fit as they are.
-    Checked every 10 s (the motion of tracks and scans is slow and smooth)."""
+    """An observing segment (``feed``: its feed evaluator) cannot be stretched: the feed must
+    keep within its observing limits and the derived mechanisms within theirs (rates with
+    the search's margin) as they are. Checked every 10 s (the motion of tracks and scans is
+    slow and smooth)."""
     n = max(2, int((end_ns - start_ns) / (10 * NS)) + 1)
     t = np.linspace(start_ns, end_ns, n).round().astype(np.int64)
     fs = feed.at(t)
+    table = config.limit_table
+    for row in table.feed("observe"):
+        peak = float(np.max(np.linalg.norm((fs.v, fs.a, fs.j)[row.power - 1], axis=1)))
+        if peak > row.limit:
+            raise InfeasibleError(
+                f"observation {observation!r} itself moves the feed at a {row.quantity} of "
+                f"{peak * row.scale:.4g} {row.unit}, beyond the observing limit of "
+                f"{row.limit * row.scale:.4g} {row.unit}; scan slower or relax "
+                f"{row.source} in the config", observation=observation, mechanism="feed",
+                quantity=row.quantity, value=peak, limit=row.limit)
     ms = mechanism_states(fs.p, fs.v, fs.a, fs.j, config.geometry, rule, config.masses)
-    cab, ab = config.cabin, config.ab_rotator
     _, rates = ropes(ms, config)
-    winch = [("winch", q, np.nan_to_num(v), lim, unit, scale)
-             for q, v, lim, unit, scale, _ in winch_checks(rates, config)]
-    checks = [("cabin", "angular rate", ms.cabin_omega[:, 0], cab.limits.speed, "deg/s"),
-              ("cabin", "angular acceleration", ms.cabin_omega[:, 1], cab.limits.acceleration,
-               "deg/s^2"),
-              ("cabin", "angular jerk", ms.cabin_omega[:, 2], cab.limits.jerk, "deg/s^3")]
-    for k, name in ((0, "A-B rotator axis A"), (1, "A-B rotator axis B")):
-        checks += [(name, "angle", ms.ab[0, :, k], ab.range, "deg"),
-                   (name, "rate", ms.ab[1, :, k], ab.limits.speed, "deg/s"),
-                   (name, "acceleration", ms.ab[2, :, k], ab.limits.acceleration, "deg/s^2"),
-                   (name, "jerk", ms.ab[3, :, k], ab.limits.jerk, "deg/s^3")]
-    checks.append(("cabin", "tilt", ms.pose.cabin_tilt, cab.range, "deg"))
-    fl = config.feed_limits["observe"]
-    feed_checks = [("speed", fs.v, fl.speed, "mm/s"), ("acceleration", fs.a, fl.acceleration,
-                                                       "mm/s^2"), ("jerk", fs.j, fl.jerk, "mm/s^3")]
-    for qty, vec, limit, unit in feed_checks:
-        peak = float(np.max(np.linalg.norm(vec, axis=1)))
-        if peak > limit:
-            raise InfeasibleError(
-                f"observation {observation!r} itself moves the feed at a {qty} of "
-                f"{peak * 1e3:.4g} {unit}, beyond the observing limit of {limit * 1e3:.4g} "
-                f"{unit}; scan slower or relax feed_limits.observe in the config",
-                observation=observation, mechanism="feed", quantity=qty, value=peak,
-                limit=limit)
-    for mech, qty, values, limit, unit, scale in winch:
-        peak = float(np.max(np.abs(values)))
-        if peak > limit * MARGIN:
-            raise InfeasibleError(
-                f"observation {observation!r} itself needs a winch {qty} of "
-                f"{peak * scale:.4g} {unit}, beyond the limit of {limit * scale:.4g} {unit} "
-                f"(with a {100 * (1 - MARGIN):.1f} % margin); observe another way or relax "
-                "that limit in the config", observation=observation, mechanism=mech,
-                quantity=qty, value=peak, limit=limit)
-    for mech, qty, values, limit, unit in checks:
-        peak = float(np.max(np.abs(values)))
-        is_range = qty in ("angle", "tilt")
-        if peak > (limit if is_range else limit * MARGIN):
-            bound = (f"beyond its range of {math.degrees(limit):.4g} {unit}" if is_range else
-                     f"beyond the limit of {math.degrees(limit):.4g} {unit} (with a "
+    sampled = limits.values(ms.cabin_omega, ms.pose.cabin_tilt, ms.ab, rates)
+    for row in table.derived():
+        v = sampled[row.key]
+        peak = float(np.max(np.abs(np.nan_to_num(v) if row.per_rope else v)))
+        is_range = row.power == 0
+        if peak > (row.limit if is_range else row.limit * MARGIN):
+            bound = (f"beyond its range of {row.limit * row.scale:.4g} {row.unit}" if is_range
+                     else f"beyond the limit of {row.limit * row.scale:.4g} {row.unit} (with a "
                      f"{100 * (1 - MARGIN):.1f} % margin)")
             raise InfeasibleError(
-                f"observation {observation!r} itself needs a {mech} {qty} of "
-                f"{math.degrees(peak):.4g} {unit}, {bound}; observe another way or relax "
-                f"that limit in the config",
-                observation=observation, mechanism=mech, quantity=qty, value=peak, limit=limit)
+                f"observation {observation!r} itself needs a {row.mechanism} {row.quantity} "
+                f"of {peak * row.scale:.4g} {row.unit}, {bound}; observe another way or relax "
+                f"{row.source} in the config", observation=observation,
+                mechanism=row.mechanism, quantity=row.quantity, value=peak, limit=row.limit)
 
 
 def _warp_limits(P: PathFeed, tau0: float, lim: AxisLimits) -> motion.Limits | None:
