@@ -96,8 +96,9 @@ def _reported(found, row) -> bool:
 
 
 def test_search_and_output_check_bind_on_the_same_rows(planned):
-    """Each derived row, set below what the switch from park reaches, makes the duration search ask for a
-    stretch of that mechanism (or report its range) and the output check report it."""
+    """Each derived row, set below what the switch from park reaches, makes the duration
+    search ask for a stretch of that mechanism (or report its range) and the output check
+    report it."""
     res, before, _, t = planned
     config, rule = res.config, res.rule
     sp = setpoints(before, config, t, rule)

@@ -158,7 +158,8 @@ def within_hint(points: list, whole: str, obs, start_ns: int, res, eop) -> str:
 def _observe_segment(ctx: _Ctx, piece: _Piece) -> Segment:
     return Segment(kind="observe", observation=ctx.obs.name, start_ns=piece.start_ns,
                    end_ns=piece.end_ns, feed=SkyFeed(piece.path, ctx.r),
-                   multibeam=angle_eval(None, ctx.angle, 0), sky=AlongLine(piece.line), label=piece.label, row=piece.row, limits="observe")
+                   multibeam=angle_eval(None, ctx.angle, 0), sky=AlongLine(piece.line),
+                   label=piece.label, row=piece.row, limits="observe")
 
 
 def _state_at(ctx: _Ctx, line_at, t_ns: int) -> FeedState:
@@ -351,8 +352,8 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
             T = (t - t_end) / NS
             seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, False, last, m_cur)
             try:
-                built = build_transition(a, seg.feed.at(np.array([t])), s.lim, ctx.r, T, s.beta,
-                                         s.shaper, s.gain)
+                built = build_transition(a, seg.feed.at(np.array([t])), s.lim, ctx.r, T,
+                                         s.beta, s.shaper, s.gain)
                 break
             except MotionError:
                 continue
@@ -424,8 +425,8 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
         trans_T = (t - t_end) / NS
         seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, False, last, m_cur)
         try:
-            built = build_transition(a, seg.feed.at(np.array([t])), lim, r, trans_T, beta, shaper,
-                                     gain)
+            built = build_transition(a, seg.feed.at(np.array([t])), lim, r, trans_T, beta,
+                                     shaper, gain)
         except MotionError:
             if shaper is not None:
                 # A shaped deviation planned at its limits (shaping.fastest) may reach just
@@ -447,8 +448,8 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
             change = replace(change, info={**change.info, "rigid_s": rigid_T})
             tinfo["rigid_s"] = rigid_T
         if solved is not None:
-            solved[:] = [_Solved(problem_shape(a, seg.feed.at(np.array([t])), r), t - t_end, beta,
-                                 shaper, gain, lim, who, rigid_T)] + solved[:REUSED - 1]
+            solved[:] = [_Solved(problem_shape(a, seg.feed.at(np.array([t])), r), t - t_end,
+                                 beta, shaper, gain, lim, who, rigid_T)] + solved[:REUSED - 1]
         return change, seg, mp, m_end, tinfo
     raise InfeasibleError(f"observation {obs.name!r}: the {what} could not be fitted to a "
                           f"slot after {SLOT_ATTEMPTS} attempts", observation=obs.name,
@@ -696,7 +697,8 @@ def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, pi
     if mb is not None:
         check_slot(f"{kind} of {ctx.obs.name!r} (multibeam)", mb.duration, t0, t1)
     mbe = angle_eval(mb, m_cur, t0) if mb is not None else angle_eval(None, ctx.angle, t0)
-    return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1, feed=PlaneMove(tr, t0),
+    return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1,
+                   feed=PlaneMove(tr, t0),
                    multibeam=mbe, row=piece.row, label=None,
                    limits="switch" if kind == "switch_focal" else "transition",
                    info={"limited_by": who, "duration_s": T})
