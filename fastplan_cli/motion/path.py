@@ -13,18 +13,23 @@ so choosing As = sqrt(A^2 - (k Vs^2)^2) and Js from the second line keeps the ve
 for every profile within the scalar ones. Vs trades cruise speed against As and Js; it is chosen
 to minimise the duration (at 400 mm/s on the 162.15 m focal sphere k Vs^2 = 0.99 mm/s^2, so the
 tangential budget drops just below 25 mm/s^2).
+
+``shape`` names the profile shape of s(t): "optimal" (time-optimal, :mod:`.minimum` and
+:mod:`.fixed`) or "paper" (the paper's triangular pulses, :mod:`.paper`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable, NamedTuple
 
 import numpy as np
 
 from fastplan_cli.errors import MotionError
 from fastplan_cli.motion.fixed import fixed_duration
-from fastplan_cli.motion.minimum import AxisPlan, min_time, reachable_durations
+from fastplan_cli.motion.minimum import AxisPlan, Block, min_time, reachable_durations
+from fastplan_cli.motion.paper import paper_fixed_duration, paper_min_time, paper_rest_to_rest_time
 from fastplan_cli.motion.profile import Limits, Profile, State, check_limits
 
 
@@ -79,7 +84,10 @@ def scalar_limits(limits: Limits, g: PathGeometry, v_s: float) -> Limits | None:
     return Limits(v_s, a_s, j_s)
 
 
-def _check(g: PathGeometry, limits: Limits, axis: str):
+def _check(g: PathGeometry, limits: Limits, axis: str, shape: str):
+    if shape not in _SOLVERS:
+        raise MotionError(f"{axis}: profile shape {shape!r} is not one of "
+                          f"{', '.join(_SOLVERS)}", axis=axis, quantity="shape")
     check_limits(limits, axis)
     for name in ("length_m", "curvature_per_m", "curvature_rate_per_m2", "torsion_per_m"):
         value = getattr(g, name)
@@ -127,17 +135,18 @@ def rest_to_rest(distance: float, limits: Limits) -> Profile:
                                duration=rest_to_rest_time(D, limits))
 
 
-def _choose(g, limits, v0, v1, axis):
+def _choose(g, limits, v0, v1, axis, shape):
     start, target = State(0.0, v0, 0.0), State(g.length_m, v1, 0.0)
+    solvers = _SOLVERS[shape]
 
     def cost(v_s):
         sl = scalar_limits(limits, g, v_s)
         if sl is None or v_s < max(abs(v0), abs(v1)):
             return math.inf, sl
         if v0 == 0.0 and v1 == 0.0:     # the search only compares durations
-            return rest_to_rest_time(g.length_m, sl), sl
+            return solvers.rest_to_rest_time(g.length_m, sl), sl
         try:
-            return reachable_durations(start, target, sl, axis=axis).t_min, sl
+            return solvers.reachable(start, target, sl, axis=axis).t_min, sl
         except MotionError:
             return math.inf, sl
 
@@ -173,17 +182,41 @@ def _choose(g, limits, v0, v1, axis):
 
 
 def path_min_time(geometry: PathGeometry, limits: Limits, *, v0: float = 0.0, v1: float = 0.0,
-                  axis: str = "path") -> PathPlan:
-    """Fastest s(t) from s = 0 at speed ``v0`` to s = length at speed ``v1`` (m/s), zero path
-    acceleration at both ends, keeping |v|, |a|, |j| of the point within ``limits``."""
-    _check(geometry, limits, axis)
-    sl, start, target = _choose(geometry, limits, v0, v1, axis)
-    return PathPlan(min_time(start, target, sl, axis=axis), geometry, limits, sl)
+                  axis: str = "path", shape: str = "optimal") -> PathPlan:
+    """Fastest s(t) of the profile shape ``shape`` from s = 0 at speed ``v0`` to s = length at
+    speed ``v1`` (m/s), zero path acceleration at both ends, keeping |v|, |a|, |j| of the point
+    within ``limits``."""
+    _check(geometry, limits, axis, shape)
+    sl, start, target = _choose(geometry, limits, v0, v1, axis, shape)
+    return PathPlan(_SOLVERS[shape].min_time(start, target, sl, axis=axis), geometry, limits, sl)
 
 
 def path_fixed_duration(geometry: PathGeometry, limits: Limits, duration_s: float, *,
-                        v0: float = 0.0, v1: float = 0.0, axis: str = "path") -> PathPlan:
+                        v0: float = 0.0, v1: float = 0.0, axis: str = "path",
+                        shape: str = "optimal") -> PathPlan:
     """As :func:`path_min_time` but lasting exactly ``duration_s`` (s)."""
-    _check(geometry, limits, axis)
-    sl, start, target = _choose(geometry, limits, v0, v1, axis)
-    return PathPlan(fixed_duration(start, target, sl, duration_s, axis=axis), geometry, limits, sl)
+    _check(geometry, limits, axis, shape)
+    sl, start, target = _choose(geometry, limits, v0, v1, axis, shape)
+    plan = _SOLVERS[shape].fixed_duration(start, target, sl, duration_s, axis=axis)
+    return PathPlan(plan, geometry, limits, sl)
+
+
+class _Solvers(NamedTuple):
+    """One profile shape's steps: reachable durations (a Block), the minimum duration, a
+    prescribed duration, and the rest-to-rest minimum duration in closed form (what the search
+    over the path speed bound compares)."""
+
+    reachable: Callable[..., Block]
+    min_time: Callable[..., AxisPlan]
+    fixed_duration: Callable[..., AxisPlan]
+    rest_to_rest_time: Callable[[float, Limits], float]
+
+
+def _paper_reachable(start: State, target: State, limits: Limits, *, axis: str) -> Block:
+    return paper_min_time(start, target, limits, axis=axis).block
+
+
+_SOLVERS = {
+    "optimal": _Solvers(reachable_durations, min_time, fixed_duration, rest_to_rest_time),
+    "paper": _Solvers(_paper_reachable, paper_min_time, paper_fixed_duration,
+                      paper_rest_to_rest_time)}
