@@ -180,6 +180,21 @@ park_m: [0.0, 0.0, -152.15]
 resources:
   max_samples: 5000000              # a plan with more setpoints per topic is refused (exit 2); raise it here
 
+# The shape of the motion profiles. optimal: time-optimal jerk-limited profiles, whose velocity
+# changes hold the acceleration limit for a while (trapezoids of acceleration). paper: the
+# paper's shape (Yao et al. 2020, Fig. 6, Eq. 17), one triangular acceleration pulse per velocity
+# change and a cruise between, for the switches' and parks' line and focal legs, the multibeam's
+# turns during them, the start and termination warps and the slowing over the back-illumination
+# ramp. What it costs at the switch limits above: a 400 mm/s change takes 2 V / A = 32 s instead
+# of V / A + A / J = 21 s, so a leg that reaches full speed 11.0 s more (drift's 276.1 s focal
+# switch 287.1 s; the 10 m line from park 56.6 s instead of 46.0 s), a start or termination
+# 0-1.3 s more; with the vibration model below, shaped switch legs 4-8 s more. Transitions and
+# on/off changes join states that move with the sky, with accelerations that are not zero, where
+# the paper's shape is not defined: they keep the general solver and the plan warns (once).
+# The input shapers of the vibration model convolve whichever shape is chosen.
+# (docs/design.md, "Profile shape".)
+profile_shape: optimal
+
 # The cabin's lowest suspension modes (cabin on six cables of over 200 m): per site axis the
 # cabin's deviation x from its commanded path obeys x'' + 2 zeta w x' + w^2 x = -a, with a the
 # planned acceleration of the cabin centre, for every frequency of the band. Segments that

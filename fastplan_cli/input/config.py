@@ -123,6 +123,7 @@ class Config:
     source: str                 # where it came from (bundled name or path)
     raw: bytes                  # the file's bytes
     vibration: Vibration | None = None   # None: plan for a rigid cabin (vibration: off)
+    profile_shape: str = "optimal"      # optimal | paper (motion/shapes.py)
 
     def to_json(self) -> dict:
         """The resolved configuration in SI, as attached to every plan (``config.json``)."""
@@ -166,6 +167,8 @@ class Config:
                          "half_power_width": self.receiver.half_power_width},
             "max_samples": self.max_samples,
             **({"vibration": self.vibration.as_dict()} if self.vibration else {}),
+            # (only when not the default, so that default plans keep their bytes)
+            **({"profile_shape": self.profile_shape} if self.profile_shape != "optimal" else {}),
             "frames": "site: origin sphere centre, x east, y north, z up; control_point = "
                       "cabin_center + R_C ab_offset; feed = control_point + R_C R_AB feed_offset;"
                       " R_C = Rz(phi_C) Ry(theta_C) Rz(-phi_C); R_AB = Rz(alpha) Ry(theta_a) "
@@ -268,6 +271,7 @@ def _orientation_check(d, node, path, ctx):
 
 
 SEGMENT_LIMIT_KINDS = ("observe", "start", "termination", "transition", "switch")
+PROFILE_SHAPES = ("optimal", "paper")       # motion.SHAPES
 
 _ab = _mech("range")
 _ab.fields = {"alpha": S.Quantity("angle"), **_ab.fields}
@@ -329,6 +333,9 @@ CONFIG_SPEC = S.Map({
     "resources": S.Map({"max_samples": S.Number(integer=True, minimum=1)},
                        required=("max_samples",)),
     "vibration": VIBRATION_SPEC,
+    "profile_shape": S.Enum(PROFILE_SHAPES, description=(
+        "the motion profiles' shape: optimal (time-optimal, the default) or paper (one "
+        "triangular acceleration pulse per velocity change, Yao et al. 2020 Eq. 17)")),
 }, required=("version", "name", "site", "reflector", "cable_robot", "masses",
              "feed_orientation", "pose_distribution", "cabin", "ab_rotator", "multibeam",
              "winch", "feed_limits", "defaults", "park_m", "receiver", "resources"),
@@ -468,7 +475,8 @@ def config_from_bytes(data: bytes, file: str, source: str) -> Config:
                     if "iers_table" in v["defaults"] else None),
         park=np.array(v["park_m"], dtype=float), receiver=_receiver(v["receiver"]),
         max_samples=int(v["resources"]["max_samples"]),
-        source=source, raw=data, vibration=vibration_from(v.get("vibration", "off")))
+        source=source, raw=data, vibration=vibration_from(v.get("vibration", "off")),
+        profile_shape=v.get("profile_shape", "optimal"))
 
 
 def vibration_from(value) -> Vibration | None:
