@@ -69,7 +69,10 @@ def resolve(request: Request, options: Options) -> Resolved:
             w = request.config_where
             if w is None:
                 raise
-            raise RequestError([w.problem(p.message) for p in exc.problems]) from None
+            # A config that cannot be read is the request's `config:` line's problem; one
+            # found inside the config keeps its own file, line, column and field.
+            raise RequestError([p if p.line or p.field else w.problem(p.message)
+                                for p in exc.problems]) from None
     if options.rate_hz is not None:
         from ..input.request import RATE_HZ
         lo, hi = RATE_HZ
