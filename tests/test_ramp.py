@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from fastplan_cli.input.request import read_request
+from fastplan_cli.motion.shapes import OPTIMAL
 from fastplan_cli.plan import planner, stages
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
@@ -19,7 +20,7 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
                                             ([(10.0, 30.0), (70.0, 100.0)], 60.0)])
 def test_slow_over_crosses_each_window_slowly(windows, slowed):
     L, vf, vs, A, J = 120.0, 0.4, 0.1, 0.015, 0.015
-    got = stages.slow_over(L, windows, vf, vs, A, J)
+    got = stages.slow_over(L, windows, vf, vs, A, J, shape=OPTIMAL)
     assert got is not None
     prof, slowed_m = got
     assert slowed_m == pytest.approx(slowed)
@@ -32,8 +33,8 @@ def test_slow_over_crosses_each_window_slowly(windows, slowed):
         inside = (x.p >= lo) & (x.p <= hi)
         assert x.v[inside].max() <= vs * (1 + 1e-9)
     # Faster than crossing all of it at the slow speed, slower than none of it.
-    full_fast = stages.slow_over(L, [], vf, vs, A, J)[0].duration
-    full_slow = stages.slow_over(L, [(0.0, L)], vf, vs, A, J)[0].duration
+    full_fast = stages.slow_over(L, [], vf, vs, A, J, shape=OPTIMAL)[0].duration
+    full_slow = stages.slow_over(L, [(0.0, L)], vf, vs, A, J, shape=OPTIMAL)[0].duration
     assert full_fast < prof.duration < full_slow
     # Continuous: each boundary state is the end of the phase before it.
     dt = np.diff(prof.t)
@@ -43,12 +44,12 @@ def test_slow_over_crosses_each_window_slowly(windows, slowed):
 
 def test_a_stretch_too_short_to_speed_up_is_crossed_slowly():
     # 0-10 m cannot reach 0.4 m/s and slow to 0.1 m/s again before the window at 10 m.
-    prof, slowed_m = stages.slow_over(120.0, [(10.0, 30.0)], 0.4, 0.1, 0.015, 0.015)
+    prof, slowed_m = stages.slow_over(120.0, [(10.0, 30.0)], 0.4, 0.1, 0.015, 0.015, shape=OPTIMAL)
     assert slowed_m == pytest.approx(30.0)        # the 10 m before the window joins it
     x = prof.at(np.linspace(0.0, prof.duration, 100_001))
     assert x.v[x.p <= 30.0].max() <= 0.1 * (1 + 1e-9)
     assert x.v.max() > 0.39
-    assert stages.slow_over(0.05, [(0.0, 0.05)], 0.4, 0.1, 0.015, 0.015) is None
+    assert stages.slow_over(0.05, [(0.0, 0.05)], 0.4, 0.1, 0.015, 0.015, shape=OPTIMAL) is None
 
 
 def _switch(monkeypatch, windowed: bool):

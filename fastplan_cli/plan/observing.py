@@ -711,7 +711,15 @@ def _ramp_multibeam(ctx, seg: Segment, path, edge_ns: int, is_start: bool):
     if np.abs(rest) > ctx.cfg.multibeam.range:
         raise InfeasibleError(f"observation {ctx.obs.name!r}: the multibeam would leave its range "
                               "while ramping", observation=ctx.obs.name, mechanism="multibeam")
-    return replace(seg, multibeam=ev), rest
+    return replace(seg, multibeam=ev, info=_general(ctx, seg.info, "multibeam")), rest
+
+
+def _general(ctx, info: dict, what: str) -> dict:
+    """``info`` marked, when the config asks for the paper's profile shape, with what of the
+    segment was planned with the general solver instead (``what``: feed, multibeam): a
+    transition, an on/off change and a multibeam ramp join states that move with the sky, whose
+    accelerations are not zero, and the paper's shape is defined for zero ones only."""
+    return {**info, "general_solver": what} if ctx.cfg.profile_shape == "paper" else info
 
 
 def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, piece):
@@ -727,7 +735,8 @@ def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, pi
     return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1, feed=feed,
                    multibeam=mbe, row=piece.row, label=None,
                    limits="switch" if kind == "switch_focal" else "transition",
-                   info={"limited_by": who, "duration_s": T})
+                   info=_general(ctx, {"limited_by": who, "duration_s": T},
+                                 "feed" if mb is None else "feed and multibeam"))
 
 
 def _stalled(factor: float, previous: float | None) -> bool:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import motion
 from ..sky import astrometry as astro
 from ..sky.beams import BeamSky
 from ..input import iers
@@ -449,6 +450,25 @@ def eop_warnings(seen: list[tuple[str, astro.EarthOrientation]]) -> tuple[str, .
     return tuple(out)
 
 
+def shape_warnings(config: Config, segments) -> tuple[str, ...]:
+    """With ``profile_shape: paper``, one warning for all the segments whose ``info`` says a
+    part of them was planned with the general solver (``general_solver``: what), counted by
+    kind: where a boundary acceleration is not zero the paper's shape is not defined."""
+    if config.profile_shape != "paper":
+        return ()
+    counts: dict[tuple[str, str], int] = {}
+    for s in segments:
+        what = s.info.get("general_solver")
+        if what:
+            counts[(what, s.kind)] = counts.get((what, s.kind), 0) + 1
+    if not counts:
+        return ()
+    parts = ", ".join(f"the {what} of {n} {kind} segment{'s' if n > 1 else ''}"
+                      for (what, kind), n in counts.items())
+    return (f"profile_shape paper: {motion.FALLBACK} for {parts} (they join states that move "
+            "with the sky)",)
+
+
 def build_plan(request: Request, options: Options = Options(),
                end_state: Path | None = None, progress=None) -> tuple[Plan, Resolved]:
     """Plan a request (Fig. 5): for each observation a switch from where the feed rests, a hold
@@ -548,7 +568,8 @@ def _finished(request: Request, res: Resolved, segments: list, pos, angle, chain
             observation=request.observations[0].name)
     observed = [(n, e) for n, e in eops.items() if n not in
                 {o.name for o in request.observations if o.mode == "park"}]
-    plan = Plan(tuple(segments), res.period_ns, {}, eops, eop_warnings(observed),
+    plan = Plan(tuple(segments), res.period_ns, {}, eops,
+                eop_warnings(observed) + shape_warnings(res.config, segments),
                 None if follow is None else follow.result(segments))
     first, n = plan.grid()
     if n > res.config.max_samples:
@@ -605,6 +626,9 @@ def metadata(request: Request, res: Resolved, eop: astro.EarthOrientation) -> di
         "numpy_version": np.__version__,
         "pyerfa_version": erfa.__version__,
         "mcap_version": getattr(mcap, "__version__", "unknown"),
+        # (only when not the default, so that default plans keep their bytes)
+        **({"profile_shape": res.config.profile_shape}
+           if res.config.profile_shape != "optimal" else {}),
     }
 
 

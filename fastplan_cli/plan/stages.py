@@ -342,10 +342,11 @@ class Move:
 def _path_segment(kind, path, prof: motion.Profile | None, T: float, t0_ns: int, m0: float,
                   m1: float, config: Config, observation: str, info: dict) -> Segment:
     """The segment of a rest-to-rest move along ``path`` with the path profile ``prof`` (None:
-    no motion) lasting ``T`` s, the multibeam turned from ``m0`` to ``m1`` in the same time."""
-    mb = motion.fixed_duration(motion.State(m0), motion.State(m1),
-                               mechanism_limits(config.multibeam), T,
-                               axis="multibeam").profile if m1 != m0 else None
+    no motion) lasting ``T`` s, the multibeam turned from ``m0`` to ``m1`` in the same time
+    (in the config's profile shape)."""
+    mb = motion.SHAPES[config.profile_shape].fixed_duration(
+        motion.State(m0), motion.State(m1), mechanism_limits(config.multibeam), T,
+        axis="multibeam").profile if m1 != m0 else None
 
     def feed(t_ns):
         u = np.clip((np.asarray(t_ns, dtype=np.int64) - t0_ns) / NS, 0.0, T)
@@ -363,8 +364,8 @@ def _path_segment(kind, path, prof: motion.Profile | None, T: float, t0_ns: int,
                    info=info)
 
 
-def _path_profile(geom, feed_lim, T: float):
-    return motion.path_fixed_duration(geom, feed_lim, T, axis="feed").plan.profile \
+def _path_profile(geom, feed_lim, T: float, shape: motion.Shape):
+    return shape.path_fixed_duration(geom, feed_lim, T, axis="feed").plan.profile \
         if geom.length_m > 0 else None
 
 
@@ -381,10 +382,11 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
     """Plan a rest-to-rest move of the feed along ``path`` (Line or GreatCircle) starting at
     ``t0_ns``, with the multibeam from ``m0`` to ``m1`` (rad) in the same duration. With a
     ``budget`` the path profile is shaped (vibration.choose) until the modelled residual
-    meets it."""
+    meets it. Every profile is of the config's ``profile_shape``."""
+    shape = motion.SHAPES[config.profile_shape]
     feed_lim = _limits(config.feed_limits["switch"])
     geom = motion.PathGeometry(path.length, path.curvature)
-    fastest = motion.path_min_time(geom, feed_lim, axis="feed")
+    fastest = shape.path_min_time(geom, feed_lim, axis="feed")
     fmin = fastest.plan.profile.duration
     # Each mechanism's own change under its own limits (Eq. 10): rotation angles, not tilt
     # differences.
@@ -401,16 +403,16 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
     ]
     T0, who, amount = fmin, "feed", path.length
     for name, change, lim in changes:
-        t = motion.min_time(motion.State(0.0), motion.State(change), lim, axis=name) \
+        t = shape.min_time(motion.State(0.0), motion.State(change), lim, axis=name) \
             .profile.duration if change > 0 else 0.0
         if t > T0:
             T0, who, amount = t, name, change
 
     def evaluate(T, u):
-        return _path_state(path, _path_profile(geom, feed_lim, T), T, u)
+        return _path_state(path, _path_profile(geom, feed_lim, T, shape), T, u)
 
     T, who = _stretch(T0, who, evaluate, config, rule, observation, f"{kind} move")
-    prof = _path_profile(geom, feed_lim, T)
+    prof = _path_profile(geom, feed_lim, T, shape)
     info = {"limited_by": who, "feed_min_s": fmin, "duration_s": T}
     if T == T0:
         info["change"] = amount      # m of path (feed) or rad of turn: what set the duration
@@ -479,13 +481,14 @@ def _chained(pieces: list[motion.Profile]) -> motion.Profile:
 
 
 def slow_over(length: float, windows: list[tuple[float, float]], v_fast: float, v_slow: float,
-              a_max: float, j_max: float) -> tuple[motion.Profile, float] | None:
+              a_max: float, j_max: float, *, shape: motion.Shape
+              ) -> tuple[motion.Profile, float] | None:
     """A rest-to-rest path profile over ``length`` (m) that cruises at ``v_fast`` except
     within ``windows`` (path intervals), which it crosses at ``v_slow`` at most: each speed
-    change at the limits, the slowing done before a window, the speeding up after it. A
-    stretch between windows too short to speed up and slow down again is crossed slowly too.
-    Returns the profile and the path length crossed slowly (m); None when even the slow
-    profile cannot stop in time."""
+    change at the limits in the profile shape ``shape``, the slowing done before a window, the
+    speeding up after it. A stretch between windows too short to speed up and slow down again
+    is crossed slowly too. Returns the profile and the path length crossed slowly (m); None
+    when even the slow profile cannot stop in time."""
     slow = [(max(0.0, lo), min(length, hi)) for lo, hi in windows if hi > lo]
     for _ in range(len(slow) + 2):
         regions, s = [], 0.0
@@ -496,7 +499,7 @@ def slow_over(length: float, windows: list[tuple[float, float]], v_fast: float, 
             s = max(s, hi)
         if s < length:
             regions.append([s, length, v_fast])
-        got = _through(regions, v_fast, a_max, j_max)
+        got = _through(regions, v_fast, a_max, j_max, shape)
         if not isinstance(got, int):
             return got, sum(hi - lo for lo, hi, v in regions if v == v_slow)
         if regions[got][2] == v_slow:
@@ -505,19 +508,19 @@ def slow_over(length: float, windows: list[tuple[float, float]], v_fast: float, 
     return None
 
 
-def _through(regions, v_fast: float, a_max: float, j_max: float):
+def _through(regions, v_fast: float, a_max: float, j_max: float, shape: motion.Shape):
     """The profile of :func:`slow_over` through ``regions`` ([start, end, speed]), or the
     index of the first region too short for the change at its end."""
     lim = motion.Limits(v_fast, a_max, j_max)
     pieces, p, v = [], 0.0, 0.0
     for i, (_, end, vr) in enumerate(regions):
         if v < vr:
-            up = motion.velocity_min_time(motion.State(p, v), vr, 0.0, lim, axis="feed").profile
+            up = shape.velocity_min_time(motion.State(p, v), vr, 0.0, lim, axis="feed").profile
             pieces.append(up)
             p, v = up.end.p, vr
         v_next = regions[i + 1][2] if i + 1 < len(regions) else 0.0
-        down = motion.velocity_min_time(motion.State(0.0, vr), v_next, 0.0, lim,
-                                        axis="feed").profile if v_next < vr else None
+        down = shape.velocity_min_time(motion.State(0.0, vr), v_next, 0.0, lim,
+                                       axis="feed").profile if v_next < vr else None
         # (a window entered at its speed is left speeding up, wherever that starts)
         cruise = end - p - down.end.p if down is not None else max(0.0, end - p)
         if cruise < 0.0:
@@ -544,15 +547,17 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
     """The shortest shaped version of a move (vibration.choose) that meets ``budget``, from the
     rigid segment ``rigid_seg`` (None: the rigid move at ``factor`` of the speed limit, at its
     feed's own minimum; with ``slow``, path intervals, at that speed only within them,
-    :func:`slow_over`); raises vibration.NoShaper."""
+    :func:`slow_over`); raises vibration.NoShaper. The shaper convolves the rigid profile of
+    the config's ``profile_shape``."""
+    shape = motion.SHAPES[config.profile_shape]
     lim = motion.Limits(feed_lim.v_max * factor, feed_lim.a_max, feed_lim.j_max)
-    fastest = motion.path_min_time(geom, lim, axis="feed")
+    fastest = shape.path_min_time(geom, lim, axis="feed")
     windowed = None
     if slow:
-        whole = motion.path_min_time(geom, feed_lim, axis="feed")
+        whole = shape.path_min_time(geom, feed_lim, axis="feed")
         full, sl = whole.scalar_limits, fastest.scalar_limits
         got = slow_over(path.length, slow, full.v_max, sl.v_max, min(full.a_max, sl.a_max),
-                        min(full.j_max, sl.j_max))
+                        min(full.j_max, sl.j_max), shape=shape)
         if got is None:
             raise vibration.NoShaper("the path's stretches are too short to slow down over")
         windowed, slowed_m = got
@@ -570,7 +575,7 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
         rigid_seg = _path_segment(kind, path, prof, T, t0_ns, m0, m1, config, observation, info)
     info = rigid_seg.info
     T, who = info["duration_s"], info["limited_by"]
-    prof = _path_profile(geom, lim, T) if factor == 1.0 and path.length > 0 else \
+    prof = _path_profile(geom, lim, T, shape) if factor == 1.0 and path.length > 0 else \
         windowed or (fastest.plan.profile if path.length > 0 else None)
     rigid = (rigid_seg, vibration.trace(rigid_seg, vibration.instants(T, [prof] if prof else []),
                                         config, rule), prof)
@@ -584,7 +589,7 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
     def at(Tt, S):
         if windowed is not None:
             return shaping.convolve(_scaled(windowed, (Tt - S.duration) / T), S)
-        return shaping.convolve(motion.fixed_duration(
+        return shaping.convolve(shape.fixed_duration(
             motion.State(0.0), motion.State(path.length), fastest.scalar_limits,
             Tt - S.duration, axis="feed").profile, S)
 
@@ -593,7 +598,7 @@ def _shaped_move(kind, path, geom, feed_lim: motion.Limits, factor: float, rigid
             return None
         S = budget.model.shaper(cand)
         if T == info["feed_min_s"]:
-            sprof, base = shaping.fastest(lambda lm: motion.rest_to_rest(path.length, lm), S,
+            sprof, base = shaping.fastest(lambda lm: shape.rest_to_rest(path.length, lm), S,
                                           fastest.scalar_limits)
         else:
             sprof, base = shaping.convolve(prof, S), prof
@@ -835,7 +840,9 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
     from tau' = 1 to rest (termination), so that position, velocity and acceleration match the
     observation exactly at the edge. ``edge_tau``: the path parameter (s) of the edge. With a
     ``budget`` the warp is shaped: convolution keeps tau' = 1, tau'' = 0 at the observation's
-    side, and the edge anchoring keeps its position."""
+    side, and the edge anchoring keeps its position. The warp is of the config's
+    ``profile_shape`` (its boundary accelerations are zero: the paper's shape is defined)."""
+    shape = motion.SHAPES[config.profile_shape]
     lim = config.feed_limits[kind]
     wl = _warp_limits(P, edge_tau, lim)
     if wl is None:
@@ -843,10 +850,10 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
     is_start = kind == "start"
     s0 = motion.State(0.0, 0.0 if is_start else 1.0, 0.0)
     v1 = 1.0 if is_start else 0.0
-    first = motion.velocity_min_time(s0, v1, 0.0, wl, axis="feed")
+    first = shape.velocity_min_time(s0, v1, 0.0, wl, axis="feed")
 
     def warp(T):
-        return motion.velocity_fixed_duration(s0, v1, 0.0, wl, T, axis="feed").profile
+        return shape.velocity_fixed_duration(s0, v1, 0.0, wl, T, axis="feed").profile
 
     def evaluate(prof_at):
         return lambda T, u: _warp(P, _tau_samples(prof_at(T), u, edge_tau, is_start))
@@ -870,7 +877,7 @@ def start_termination(kind: str, P: Callable, edge_ns: int, edge_tau: float, con
         S = budget.model.shaper(cand)
         if T == first.profile.duration:
             sprof, base = shaping.fastest(
-                lambda lm: motion.velocity_min_time(s0, v1, 0.0, lm, axis="feed").profile, S, wl)
+                lambda lm: shape.velocity_min_time(s0, v1, 0.0, lm, axis="feed").profile, S, wl)
         else:
             sprof, base = shaping.convolve(prof, S), prof
 
