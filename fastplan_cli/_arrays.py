@@ -20,3 +20,13 @@ def unique_inverse(a) -> tuple[np.ndarray, np.ndarray]:
     """``np.unique(a, return_inverse=True)`` for 1-D arrays without NaN."""
     u = unique(a)
     return u, np.searchsorted(u, np.ravel(a))
+
+
+def unique_rows(a) -> np.ndarray:
+    """``np.unique(a, axis=0)`` for 2-D arrays without NaN: the distinct rows, in
+    lexicographic order."""
+    a = np.asarray(a)
+    s = a[np.lexsort(a.T[::-1])]
+    if s.shape[0] > 1:
+        s = s[np.concatenate(([True], np.any(s[1:] != s[:-1], axis=1)))]
+    return s

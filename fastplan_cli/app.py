@@ -113,6 +113,7 @@ def run_validate(request_path: Path, config: str | None, rate_hz: float | None,
     the request. Raises FastplanError subclasses."""
     import numpy as np
 
+    from ._arrays import unique
     from .plan import planner
     from .input.request import read_request
 
@@ -130,7 +131,7 @@ def run_validate(request_path: Path, config: str | None, rate_hz: float | None,
         checked = n
     else:
         step = max(1, VALIDATE_CHECK_PERIOD_NS // plan.period_ns)
-        k = np.unique(np.append(np.arange(0, n, step, dtype=np.int64), n - 1)) if n else \
+        k = unique(np.append(np.arange(0, n, step, dtype=np.int64), n - 1)) if n else \
             np.zeros(0, dtype=np.int64)
         for k0 in range(0, k.size, planner.CHUNK_SAMPLES):
             part = k[k0:k0 + planner.CHUNK_SAMPLES]

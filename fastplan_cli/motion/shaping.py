@@ -28,6 +28,7 @@ from typing import Callable
 
 import numpy as np
 
+from fastplan_cli._arrays import unique
 from fastplan_cli.errors import MotionError
 from fastplan_cli.motion.profile import Limits, Profile, State
 
@@ -188,7 +189,7 @@ def _convolve(prof: Profile, shaper: Shaper) -> Profile:
     if shaper.t.size == 1:
         return prof
     T, D = prof.duration, shaper.duration
-    bounds = np.unique((prof.t[None, :] + shaper.t[:, None]).ravel())
+    bounds = unique(prof.t[None, :] + shaper.t[:, None])
     bounds = bounds[np.concatenate([[True], np.diff(bounds) > MERGE_S])]
     bounds[-1] = T + D
     mid = 0.5 * (bounds[:-1] + bounds[1:])

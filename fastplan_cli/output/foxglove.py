@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._arrays import unique_rows
 from ..mechanisms.catenary import end_offsets
 from ..mechanisms.rotations import quaternion_from_matrix
 from .encoding import Message, column, json_numbers
@@ -323,7 +324,7 @@ def _mechanisms(t_ns: int, d: Drawing) -> list[dict]:
     opening towards the reflector, its axis towards the source, and the receiver's +x reference
     axis, in frame ``feed``), each following its frame."""
     radius = float(np.max(np.hypot(d.anchors[:, 0], d.anchors[:, 1])))
-    anchors = np.unique(np.round(d.anchors, 6), axis=0)
+    anchors = unique_rows(np.round(d.anchors, 6))
     cabin = _entity(t_ns, FRAME_IDS[1], "cabin", True,
                     cylinders=[_cylinder((0.0, 0.0, 0.0), (2 * radius, 2 * radius,
                                                            CABIN_THICKNESS), COLORS["cabin"])],

@@ -30,6 +30,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .._arrays import unique, unique_inverse
 from ..motion import shaping
 from ..motion.profile import Profile
 from ..mechanisms.states import mechanism_states
@@ -148,7 +149,7 @@ def instants(duration_s: float, profiles: Sequence[Profile] = (), offsets: Seque
         knots.append(np.clip(prof.t + off, 0.0, T))
         quiet = (prof.j == 0.0) & (prof.a[:-1] == 0.0) & (prof.a[1:] == 0.0)
         busy.append((prof.t[:-1][~quiet] + off, prof.t[1:][~quiet] + off))
-    b = np.unique(np.concatenate(knots))
+    b = unique(np.concatenate(knots))
     b = b[np.concatenate([[True], np.diff(b) > 1e-9])]
     b[-1] = T
     mid = 0.5 * (b[:-1] + b[1:])
@@ -190,7 +191,7 @@ def _steps(tr: Trace, band: shaping.Band):
     The exponentials are taken once per distinct step length (a trace's steps are uniform
     between its knots)."""
     h = np.diff(tr.t)
-    hu, idx = np.unique(np.round(h, 12), return_inverse=True)
+    hu, idx = unique_inverse(np.round(h, 12))
     s = band.s[:, None]
     lam = np.exp(s * hu[None, :])
     safe = np.where(hu > 0, hu, 1.0)[None, :]
