@@ -9,6 +9,8 @@ families) are the only places where reachability of that position can change.
 
 from __future__ import annotations
 
+import functools
+import struct
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +46,32 @@ class Curves:
     star: Extremal
 
 
+CURVES_KEPT = 64   # axis problems whose sampled curves are kept (:func:`curves`)
+
+
 def curves(c: Problem) -> Curves:
+    """Both push families of ``c`` sampled on a grid of push times (:func:`sample`).
+
+    A duration search plans the same axis problem at every step it takes (a rest-to-rest move
+    under one set of limits, the mechanisms' own changes), and the sampling is most of what one
+    plan of an axis costs, so the last CURVES_KEPT problems' curves are kept, keyed by the
+    problem's exact values (their bit patterns: -0.0 and 0.0 stay apart). The arrays of what
+    is kept are read-only."""
+    return _kept(struct.pack("<7d", c.v0, c.a0, c.v1, c.a1, c.V, c.A, c.J))
+
+
+@functools.lru_cache(maxsize=CURVES_KEPT)
+def _kept(bits: bytes) -> Curves:
+    cv = sample(Problem(*struct.unpack("<7d", bits)))
+    for x in (cv.theta, cv.sg, cv.br, cv.T, cv.P, cv.valid, cv.seg_ok, cv.star.d, cv.star.j,
+              *(getattr(a, f) for a in cv.arcs for f in ("d1", "j1", "d2", "j2"))):
+        x.setflags(write=False)
+    return cv
+
+
+def sample(c: Problem) -> Curves:
+    """Both push families of ``c`` sampled on a grid of push times, with the minimum
+    velocity-change profile and the cruise arcs."""
     thetas, sgs, brs = [], [], []
     for sg, br in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)):
         tmax = theta_max(c, sg)
