@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import signal
 import sys
-import traceback
 from pathlib import Path
 
 import click
@@ -22,6 +21,7 @@ from .errors import Terminated
 
 def _fail(exc: BaseException, debug: bool, file: Path | None = None) -> int:
     if debug:
+        import traceback
         traceback.print_exception(exc, file=sys.stderr)
     code, lines = error_lines(exc, file)
     for line in lines:

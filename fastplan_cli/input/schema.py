@@ -8,7 +8,6 @@ Used for requests (request.py) and configurations (config.py).
 from __future__ import annotations
 
 import datetime as _dt
-import difflib
 import math
 import re
 from dataclasses import dataclass, field
@@ -34,6 +33,13 @@ class Ctx:
         self.problems.append(Problem(self.file, mark.line + 1 if mark else 0,
                                      mark.column + 1 if mark else 0, path, message))
         raise Invalid
+
+
+def _close(word: str, known: list[str]) -> list[str]:
+    """The known word most like ``word`` (at most one, difflib's ratio of at least 0.6), for a
+    did-you-mean; difflib is imported only by a message that needs it."""
+    import difflib
+    return difflib.get_close_matches(word, known, 1, 0.6)
 
 
 def _join(path: str, key: str) -> str:
@@ -257,7 +263,7 @@ class Enum(Spec):
         folded = {v.lower(): v for v in known}
         if text.lower() in folded:
             return folded[text.lower()]
-        close = difflib.get_close_matches(text.lower(), list(folded), 1)
+        close = _close(text.lower(), list(folded))
         hint = f"; did you mean {folded[close[0]]!r}?" if close else ""
         ctx.fail(node, path, f"{text!r} is not one of {', '.join(self.values)}{hint}")
 
@@ -440,7 +446,7 @@ class Map(Spec):
         bad = False
         for key, (knode, vnode) in seen.items():
             if key not in self.fields:
-                close = difflib.get_close_matches(key, list(self.fields), 1, 0.6)
+                close = _close(key, list(self.fields))
                 hint = f"; did you mean {close[0]!r}?" if close else \
                     f"; known keys: {', '.join(self.fields)}"
                 ctx.problems.append(Problem(ctx.file, knode.start_mark.line + 1,
