@@ -68,6 +68,9 @@ class WinchLimits:
 
 @dataclass(frozen=True)
 class Atmosphere:
+    """The weather refraction is computed for: pressure (hPa), temperature (deg C) and
+    relative humidity (0-1)."""
+
     pressure_hpa: float
     temperature_c: float
     humidity: float
@@ -89,6 +92,8 @@ class Vibration:
 
 @dataclass(frozen=True)
 class Config:
+    """A telescope configuration resolved into SI (the module docstring)."""
+
     name: str
     longitude: float            # rad, east positive
     latitude: float             # rad

@@ -84,6 +84,9 @@ class Off:
 
 @dataclass(frozen=True)
 class Observation:
+    """One entry of a request's ``observations``, its quantities in SI and its times in ns
+    since the Unix epoch (UTC)."""
+
     name: str
     mode: str                      # track | park
     start_ns: int | None           # start of useful data (park: optional departure time)
@@ -121,6 +124,9 @@ class Observation:
 
 @dataclass(frozen=True)
 class StartFrom:
+    """Where the feed is when the plan begins: the park position, a point (``xyz``, m), a
+    direction (``az``, ``za``, rad) or the end of an earlier ``plan``."""
+
     kind: str                      # park | xyz | azza | plan
     xyz: tuple[float, float, float] | None = None
     az: float | None = None
@@ -131,6 +137,9 @@ class StartFrom:
 
 @dataclass(frozen=True)
 class Request:
+    """A parsed request: its file and bytes, what it asks of the config, and its
+    observations."""
+
     file: str
     raw: bytes
     config: str

@@ -25,6 +25,8 @@ class Invalid(Exception):
 
 @dataclass
 class Ctx:
+    """The file being parsed and the problems found in it so far."""
+
     file: str
     problems: list[Problem] = field(default_factory=list)
 
@@ -83,6 +85,9 @@ def _sexagesimal_note(node) -> str:
 
 @dataclass
 class Quantity(Spec):
+    """A number with its unit in the text (``"15 arcsec/s"``), converted to SI; a unit of
+    ``kind`` (:mod:`fastplan_cli.units`), within the bounds given."""
+
     kind: str
     description: str = ""
     positive: bool = False
@@ -201,6 +206,8 @@ class Vector(Spec):
 
 @dataclass
 class Matrix(Spec):
+    """A list of ``rows`` lists of ``cols`` plain numbers."""
+
     rows: int
     cols: int
     description: str = ""
@@ -218,6 +225,9 @@ class Matrix(Spec):
 
 @dataclass
 class String(Spec):
+    """A YAML string (not a number or date YAML would read it as), matching ``pattern`` and at
+    most ``max_length`` characters when given."""
+
     pattern: str | None = None
     max_length: int | None = None
     description: str = ""
@@ -248,6 +258,8 @@ class String(Spec):
 
 @dataclass
 class Enum(Spec):
+    """One of ``values``, or an alias of one, in any case."""
+
     values: tuple[str, ...]
     aliases: dict[str, str] = field(default_factory=dict)
     description: str = ""
@@ -479,6 +491,8 @@ class Map(Spec):
 
 @dataclass
 class List(Spec):
+    """A list of ``item`` s, at least ``min_items`` and at most ``max_items`` long."""
+
     item: Spec
     min_items: int = 0
     max_items: int | None = None

@@ -20,6 +20,8 @@ BLOCK = 4096      # samples per pass: the seven stencil points' temporaries stay
 
 @dataclass(frozen=True)
 class MechanismStates:
+    """Every mechanism's state at N samples of a feed trajectory (:func:`mechanism_states`)."""
+
     pose: chain.Pose
     cable: np.ndarray         # (4, N, 6) chord lengths and three derivatives, m, m/s, ...
     ab: np.ndarray            # (4, N, 2) theta_a, theta_b and three derivatives, rad, rad/s ...

@@ -33,6 +33,9 @@ class Extremal:
 
 @dataclass(frozen=True)
 class Curves:
+    """Both push families of an axis problem sampled on a grid of push times, the cruise arcs
+    and the minimum velocity-change profile (:func:`sample`)."""
+
     c: Problem
     theta: np.ndarray  # grid of push times, both directions concatenated
     sg: np.ndarray

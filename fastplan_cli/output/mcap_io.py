@@ -197,6 +197,8 @@ SETPOINT_TOPICS = ("/feed", "/cable_robot", "/ab_rotator", "/multibeam")
 
 @dataclass(frozen=True)
 class Attachment:
+    """A file stored in the plan (the request, the resolved config)."""
+
     name: str
     media_type: str
     data: bytes

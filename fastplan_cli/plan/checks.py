@@ -25,6 +25,9 @@ SLACK = 1e-9   # relative allowance for floating-point rounding
 
 @dataclass(frozen=True)
 class Violation:
+    """A limit exceeded at one sample: where, by what, and by how much (``value`` and
+    ``limit`` in SI, ``scale`` to the display ``unit``)."""
+
     t_ns: int
     observation: str
     segment: str

@@ -45,6 +45,10 @@ class Options:
 
 @dataclass(frozen=True)
 class Resolved:
+    """What a request plans with, resolved once (:func:`resolve`): the config, the rate, the
+    atmosphere, the Earth-orientation source, the site, the pose rule and the vibration
+    model."""
+
     config: Config
     period_ns: int
     rate_hz: float

@@ -62,6 +62,9 @@ SCALES = tuple(1.0 + 0.05 * k for k in range(11))    # shorter variants of each 
 
 @dataclass(frozen=True)
 class Candidate:
+    """A shaper to choose: ``n`` ZV stages (0: none) with zeros at the band's Chebyshev nodes
+    times ``scale`` (:func:`fastplan_cli.motion.shaping.spread`), lasting ``duration_s``."""
+
     duration_s: float
     n: int
     scale: float
