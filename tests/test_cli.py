@@ -30,6 +30,32 @@ def test_version():
     assert r.exit_code == 0 and __version__ in r.output
 
 
+HEAVY = ("numpy", "erfa", "mcap", "yaml", "zstandard", "lz4", "orjson", "matplotlib")
+# Each command line in turn in one fresh interpreter; after each, the heavy packages imported.
+_IMPORTS = """
+import json, sys
+from fastplan_cli.cli import main
+for args in json.loads(sys.argv[1]):
+    code = main.main(args, prog_name="fastplan", standalone_mode=False)
+    print(json.dumps([args, code, sorted({m.split(".")[0] for m in sys.modules}
+                                         & set(json.loads(sys.argv[2])))]), file=sys.stderr)
+"""
+
+
+def test_version_and_help_import_nothing_heavy():
+    """--version and every --help answer before numpy, erfa, mcap or yaml are imported: they
+    are what a shell completion or a user's first try runs, and must be instant."""
+    import json
+    commands = [["--version"], ["--help"]] + [[name, "--help"] for name in sorted(main.commands)]
+    r = subprocess.run([sys.executable, "-c", _IMPORTS, json.dumps(commands), json.dumps(HEAVY)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    results = [json.loads(line) for line in r.stderr.splitlines()]
+    assert [args for args, _, _ in results] == commands
+    for args, code, heavy in results:
+        assert code == 0 and heavy == [], (args, code, heavy)
+
+
 def test_success(tmp_path):
     out = tmp_path / "p.mcap"
     r = invoke("plan", short_track(tmp_path), "-o", out)
