@@ -10,7 +10,10 @@
    Target: at least 50 x faster, within 0.05 arcsec.
 3. Cold start: ``fastplan plan`` of a 1-minute track, process start to exit, against a bare
    ``python -c "import numpy, erfa, mcap, yaml, click"``. Target: at most 2 x. Also the
-   writer's own share (importing ``mcap.writer``, writing the plan's messages) and the rest.
+   writer's own share (importing ``mcap.writer``, writing the plan's messages) and the rest,
+   and the plan against the floor of issue 20, the bare imports plus the writer alone
+   (a process that imports those and ``mcap.writer`` and writes the plan's messages with
+   mcap's ``Writer``). Target: at most 1.5 x.
 4. Memory: ``scripts/memory_check.py``: peak RSS of a 24-hour plan at 10 Hz, summed over its
    two processes (long plans compute chunks in a second one). Target < 500 MB.
 6. Reading: ``fastplan info``, ``diff`` (the plan and a copy) and ``plot`` of a day of tracks at
@@ -355,8 +358,11 @@ def bench_cold(work: Path, repeats: int) -> dict:
     # What the writer alone costs on top of the bare imports: importing mcap.writer (which
     # pulls in zstandard, lz4 and importlib.metadata) and writing this plan's messages.
     writer = [i + w for i, w in zip(import_writer_s, write_s)]
+    floor = [b + w for b, w in zip(bare_s, writer)]
     return {"plan_s": _median(plan_s), "bare_s": _median(bare_s), "ratio": _median(ratio),
-            "writer_s": _median(writer), "messages": floor_write(out, work / "m.mcap")["messages"],
+            "writer_s": _median(writer), "floor_s": _median(floor),
+            "floor_plan_ratio": _median([p / f for p, f in zip(plan_s, floor)]),
+            "messages": floor_write(out, work / "m.mcap")["messages"],
             "own_s": _median([p - b - w for p, b, w in zip(plan_s, bare_s, writer)]),
             "floor_ratio": _median([(b + w) / b for b, w in zip(bare_s, writer)])}
 
@@ -593,7 +599,10 @@ def main(argv=None) -> int:
                      ("cold start: (bare + writer alone) / bare imports",
                       f"{c['floor_ratio']:.2f} x", "", ""),
                      ("cold start: fastplan's own share (plan - bare - writer)",
-                      f"{c['own_s']:.3f} s", "", "")]
+                      f"{c['own_s']:.3f} s", "", ""),
+                     ("cold start: plan / floor (bare + writer alone)",
+                      f"{c['floor_plan_ratio']:.2f} x", "<= 1.5 x",
+                      "yes" if c["floor_plan_ratio"] <= 1.5 else "NO")]
         if "memory" in only:
             m = results["memory"] = bench_memory(args.quick)
             rows += [(f"memory: peak RSS, {m['span_h']:g} h at {m['rate_hz']} Hz "

@@ -20,7 +20,8 @@ def test_bench_quick_runs_every_measurement(tmp_path):
                         str(out)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     for row in ("e2e: plan / floor", "e2e-otf: plan / floor", "astrometry: atco13 / fast path",
-                "cold start: plan / bare imports", "memory: peak RSS", "writer settings",
+                "cold start: plan / bare imports", "cold start: plan / floor (bare + writer alone)",
+                "memory: peak RSS", "writer settings",
                 "read: info / floor", "read: diff / floor", "read: plot / floor",
                 "validate: crab-track", "validate: onoff of 3 cycles"):
         assert row in r.stdout, row
