@@ -52,6 +52,8 @@ class Limit:
 
 @dataclass(frozen=True)
 class LimitTable:
+    """Every limit of a config, one :class:`Limit` row each."""
+
     rows: tuple[Limit, ...]
 
     def __iter__(self):

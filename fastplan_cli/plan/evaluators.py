@@ -169,6 +169,8 @@ class PlaneMove(_Evaluator):
 
 @dataclass(frozen=True, eq=False, repr=False)
 class ConstantAngle(_Evaluator):
+    """The angle ``value`` (rad) at every instant."""
+
     value: float
 
     def at(self, t_ns) -> AngleState:
