@@ -8,7 +8,6 @@ Used for requests (request.py) and configurations (config.py).
 from __future__ import annotations
 
 import datetime as _dt
-import difflib
 import math
 import re
 from dataclasses import dataclass, field
@@ -26,6 +25,8 @@ class Invalid(Exception):
 
 @dataclass
 class Ctx:
+    """The file being parsed and the problems found in it so far."""
+
     file: str
     problems: list[Problem] = field(default_factory=list)
 
@@ -34,6 +35,13 @@ class Ctx:
         self.problems.append(Problem(self.file, mark.line + 1 if mark else 0,
                                      mark.column + 1 if mark else 0, path, message))
         raise Invalid
+
+
+def _close(word: str, known: list[str]) -> list[str]:
+    """The known word most like ``word`` (at most one, difflib's ratio of at least 0.6), for a
+    did-you-mean; difflib is imported only by a message that needs it."""
+    import difflib
+    return difflib.get_close_matches(word, known, 1, 0.6)
 
 
 def _join(path: str, key: str) -> str:
@@ -77,6 +85,9 @@ def _sexagesimal_note(node) -> str:
 
 @dataclass
 class Quantity(Spec):
+    """A number with its unit in the text (``"15 arcsec/s"``), converted to SI; a unit of
+    ``kind`` (:mod:`fastplan_cli.units`), within the bounds given."""
+
     kind: str
     description: str = ""
     positive: bool = False
@@ -195,6 +206,8 @@ class Vector(Spec):
 
 @dataclass
 class Matrix(Spec):
+    """A list of ``rows`` lists of ``cols`` plain numbers."""
+
     rows: int
     cols: int
     description: str = ""
@@ -212,6 +225,9 @@ class Matrix(Spec):
 
 @dataclass
 class String(Spec):
+    """A YAML string (not a number or date YAML would read it as), matching ``pattern`` and at
+    most ``max_length`` characters when given."""
+
     pattern: str | None = None
     max_length: int | None = None
     description: str = ""
@@ -242,6 +258,8 @@ class String(Spec):
 
 @dataclass
 class Enum(Spec):
+    """One of ``values``, or an alias of one, in any case."""
+
     values: tuple[str, ...]
     aliases: dict[str, str] = field(default_factory=dict)
     description: str = ""
@@ -257,7 +275,7 @@ class Enum(Spec):
         folded = {v.lower(): v for v in known}
         if text.lower() in folded:
             return folded[text.lower()]
-        close = difflib.get_close_matches(text.lower(), list(folded), 1)
+        close = _close(text.lower(), list(folded))
         hint = f"; did you mean {folded[close[0]]!r}?" if close else ""
         ctx.fail(node, path, f"{text!r} is not one of {', '.join(self.values)}{hint}")
 
@@ -440,7 +458,7 @@ class Map(Spec):
         bad = False
         for key, (knode, vnode) in seen.items():
             if key not in self.fields:
-                close = difflib.get_close_matches(key, list(self.fields), 1, 0.6)
+                close = _close(key, list(self.fields))
                 hint = f"; did you mean {close[0]!r}?" if close else \
                     f"; known keys: {', '.join(self.fields)}"
                 ctx.problems.append(Problem(ctx.file, knode.start_mark.line + 1,
@@ -473,6 +491,8 @@ class Map(Spec):
 
 @dataclass
 class List(Spec):
+    """A list of ``item`` s, at least ``min_items`` and at most ``max_items`` long."""
+
     item: Spec
     min_items: int = 0
     max_items: int | None = None
