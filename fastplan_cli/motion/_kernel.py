@@ -7,6 +7,8 @@ Units: seconds, metres (or radians), and their derivatives.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 # Phase durations this much below zero (relative to the axis's natural time scale) are treated
@@ -16,44 +18,41 @@ T_EPS = 1e-11
 LIMIT_EPS = 1e-10
 
 
-def velocity_change(va, aa, vb, ab, a_max: float, j_max: float):
-    """Minimum-time jerk-limited change from (va, aa) to (vb, ab), vectorised.
+def velocity_change(va: float, aa: float, vb: float, ab: float, a_max: float, j_max: float):
+    """Minimum-time jerk-limited change from (va, aa) to (vb, ab), in Python floats.
 
     The second-order problem (state v, a; control j) has a bang-bang solution with one switch
     and an optional plateau at +-a_max: jerk (s J, 0, -s J). Both signs s and, for the no-plateau
-    case, both roots of the peak acceleration are tried; the fastest admissible one wins.
+    case, both roots of the peak acceleration are tried; the fastest admissible one wins. Every
+    caller asks for one change at a time, where numpy's overhead per operation would be most of
+    the cost.
 
-    Returns ``(durations (..., 3), sign (...), total (...), ok (...))``; where ``ok`` is false the
-    durations are zero and ``total`` is inf.
+    Returns ``(durations (3,), sign, total, ok)``; where ``ok`` is false the durations are zero
+    and ``total`` is inf.
     """
-    va, aa, vb, ab = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (va, aa, vb, ab)))
-    shape = va.shape
+    va, aa, vb, ab = float(va), float(aa), float(vb), float(ab)
     eps = T_EPS * (1.0 + a_max / j_max)
-    best_t = np.full(shape, np.inf)
-    best_d = np.zeros(shape + (3,))
-    best_s = np.ones(shape)
+    best_t, best_d, best_s = math.inf, [0.0, 0.0, 0.0], 1.0
     for s in (1.0, -1.0):
         a0 = s * aa
         a1 = s * ab
         dv = s * (vb - va)
         q = 0.5 * (2.0 * j_max * dv + a0 * a0 + a1 * a1)
         q_ok = q >= -1e-12 * a_max * a_max
-        r = np.sqrt(np.maximum(q, 0.0))
+        r = math.sqrt(fmax(q, 0.0))
         tp_acc = (dv - (2.0 * a_max * a_max - a0 * a0 - a1 * a1) / (2.0 * j_max)) / a_max
-        for ap, tp, ok0 in ((r, np.zeros(shape), q_ok), (-r, np.zeros(shape), q_ok),
-                            (np.full(shape, a_max), tp_acc, np.ones(shape, bool))):
+        for ap, tp, ok0 in ((r, 0.0, q_ok), (-r, 0.0, q_ok), (a_max, tp_acc, True)):
             t0 = (ap - a0) / j_max
             t2 = (ap - a1) / j_max
-            ok = ok0 & (t0 >= -eps) & (t2 >= -eps) & (tp >= -eps) & (ap <= a_max * (1 + LIMIT_EPS))
-            t0 = np.maximum(t0, 0.0)
-            t2 = np.maximum(t2, 0.0)
-            tpc = np.maximum(tp, 0.0)
+            ok = (ok0 and t0 >= -eps and t2 >= -eps and tp >= -eps
+                  and ap <= a_max * (1 + LIMIT_EPS))
+            t0 = fmax(t0, 0.0)
+            t2 = fmax(t2, 0.0)
+            tpc = fmax(tp, 0.0)
             tot = t0 + tpc + t2
-            better = ok & (tot < best_t)
-            best_t = np.where(better, tot, best_t)
-            best_s = np.where(better, s, best_s)
-            best_d = np.where(better[..., None], np.stack([t0, tpc, t2], axis=-1), best_d)
-    return best_d, best_s, best_t, np.isfinite(best_t)
+            if ok and tot < best_t:
+                best_t, best_s, best_d = tot, s, [t0, tpc, t2]
+    return np.array(best_d), best_s, best_t, math.isfinite(best_t)
 
 
 def integrate(p0, v0, a0, durations, jerks):
@@ -104,7 +103,8 @@ def _integrate_small(p0, v0, a0, durations, jerks):
 
 def integrate_row(p, v, a, ds, js):
     """One profile of :func:`integrate` in Python floats (lists of phase durations, jerks)."""
-    p, v, a = p + 0.0 * ds[0], v + 0.0 * ds[0], a + 0.0 * ds[0]
+    z = 0.0 * ds[0]
+    p, v, a = p + z, v + z, a + z
     vmin = vmax = v
     for t, j in zip(ds, js):
         vz = v
@@ -115,8 +115,14 @@ def integrate_row(p, v, a, ds, js):
         p = p + t * (v + t * (0.5 * a + t * j / 6.0))
         v = v + t * (a + 0.5 * t * j)
         a = a + t * j
-        vmin = fmin(vmin, fmin(vz, v))
-        vmax = fmax(vmax, fmax(vz, v))
+        # vmin = fmin(vmin, fmin(vz, v)) and vmax = fmax(vmax, fmax(vz, v)), written out: this
+        # loop runs a few hundred thousand times per map.
+        lo = vz if vz < v or vz != vz else v
+        hi = vz if vz > v or vz != vz else v
+        if not (vmin < lo or vmin != vmin):
+            vmin = lo
+        if not (vmax > hi or vmax != vmax):
+            vmax = hi
     return p, v, a, vmin, vmax
 
 
@@ -173,3 +179,43 @@ def bisect(f, lo, hi, n_iter: int = 80, ftol=0.0):
         fhi = np.where(left, fhi, fx)
         last = np.where(left, 1, -1)
     return res
+
+
+def bisect_row(f, lo: float, hi: float, n_iter: int = 80, ftol: float = 0.0) -> float:
+    """:func:`bisect` for one bracket of a function of one Python float: the same operations
+    in the same order, so the same root (the family searches solve one to fifteen brackets at
+    a time, where numpy's overhead per operation is most of the cost)."""
+    flo = f(lo)
+    fhi = f(hi)
+    res = lo if abs(flo) <= abs(fhi) else hi
+    if abs(flo) <= ftol or abs(fhi) <= ftol:
+        return res
+    last = 0
+    for it in range(n_iter):
+        mid = 0.5 * (lo + hi)
+        if it % 3 == 2:
+            x = mid
+        else:
+            den = fhi - flo
+            x = (lo * fhi - hi * flo) / den if den != 0.0 else mid
+            if not (x > lo and x < hi):
+                x = mid
+        fx = f(x)
+        res = x
+        if abs(fx) <= ftol or hi - lo <= 4e-16 * max(abs(x), 1e-300):
+            break
+        left = _sign(fx) == _sign(flo)
+        if left:
+            if last == 1:
+                fhi = 0.5 * fhi
+            lo, flo, last = x, fx, 1
+        else:
+            if last == -1:
+                flo = 0.5 * flo
+            hi, fhi, last = x, fx, -1
+    return res
+
+
+def _sign(x: float) -> float:
+    """``np.sign`` of a float (NaN for NaN)."""
+    return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0 if x == 0.0 else math.nan
