@@ -175,46 +175,49 @@ def arc(c: Problem, sg: float) -> Arc:
 
 
 def _family_small(c: Problem, theta, sg, br):
-    """:func:`family` (with :func:`tail` and the integration) for a few pushes, with Python
-    floats: the same operations in the same order, so the same numbers. The bracketing
-    searches call it some fifty thousand times per row transition of a map, with one to eight
-    pushes, where numpy's overhead per operation is most of the cost."""
+    """:func:`family` for a few pushes, one :func:`family_row` each."""
     n = theta.size
     sgs, brs = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).tolist() for x in (sg, br))
+    rows = [family_row(c, th, sgn, b) for th, sgn, b in zip(theta.tolist(), sgs, brs)]
+    T, P, valid, D, Jk = zip(*rows) if rows else ((),) * 5
+    return (np.array(T), np.array(P), np.array(valid, dtype=bool), np.array(D).reshape(n, 5),
+            np.array(Jk).reshape(n, 5))
+
+
+def family_row(c: Problem, th: float, sgn: float, b: float):
+    """:func:`family` (with :func:`tail` and the integration) at one push, with Python floats:
+    the same operations in the same order, so the same numbers. The bracketing searches call
+    it some fifty thousand times per row transition of a map, where numpy's overhead per
+    operation would be most of the cost. Returns ``(T, P, valid, durations (5), jerks (5))``
+    as floats and lists."""
     A, J, V = c.A, c.J, c.V
     eps = T_EPS * (1.0 + A / J)
     vlim = V * (1 + LIMIT_EPS)
-    T, P, valid, D, Jk = [], [], [], [], []
-    for th, sgn, b in zip(theta.tolist(), sgs, brs):
-        v0, a0, v1, a1 = sgn * c.v0, sgn * c.a0, sgn * c.v1, sgn * c.a1
-        tau = fmin(th, fmax((A - a0) / J, 0.0))
-        sig = th - tau
-        a_th = a0 + J * tau
-        v_th = v0 + a0 * tau + 0.5 * J * tau * tau + a_th * sig
-        # tail(v_th, a_th, v1, a1, A, J, b)
-        dv = v1 - v_th
-        q = 0.5 * (a_th * a_th + a1 * a1 - 2.0 * J * dv)
-        q_ok = q >= -1e-12 * A * A
-        r = math.sqrt(fmax(q, 0.0))
-        ap = r if b > 0 else -r
-        deep = b < 0 and (ap < -A or not q_ok)
-        if deep:
-            ap = -A
-            tp = ((a_th * a_th + a1 * a1 - 2.0 * A * A) / (2.0 * J) - dv) / A
-        else:
-            tp = 0.0
-        t0 = (a_th - ap) / J
-        t2 = (a1 - ap) / J
-        ok = (q_ok or deep) and t0 >= -eps and t2 >= -eps and tp >= -eps
-        rest = ([fmax(t0, 0.0), fmax(tp, 0.0), fmax(t2, 0.0)] if ok
-                else [0.0, 0.0, 0.0])
-        d = [tau, sig] + rest
-        jerks = [0.0 + J, 0.0, 0.0 - J, 0.0, 0.0 + J]
-        p, _, _, vmin, vmax = integrate_row(0.0, v0, a0, d, jerks)
-        T.append(th + (rest[0] + rest[1] + rest[2]))
-        P.append(sgn * p)
-        valid.append(ok and vmin >= -vlim and vmax <= vlim)
-        D.append(d)
-        Jk.append([sgn * x for x in jerks])
-    return (np.array(T), np.array(P), np.array(valid, dtype=bool), np.array(D).reshape(n, 5),
-            np.array(Jk).reshape(n, 5))
+    v0, a0, v1, a1 = sgn * c.v0, sgn * c.a0, sgn * c.v1, sgn * c.a1
+    tau = fmin(th, fmax((A - a0) / J, 0.0))
+    sig = th - tau
+    a_th = a0 + J * tau
+    v_th = v0 + a0 * tau + 0.5 * J * tau * tau + a_th * sig
+    # tail(v_th, a_th, v1, a1, A, J, b)
+    dv = v1 - v_th
+    q = 0.5 * (a_th * a_th + a1 * a1 - 2.0 * J * dv)
+    q_ok = q >= -1e-12 * A * A
+    r = math.sqrt(fmax(q, 0.0))
+    ap = r if b > 0 else -r
+    deep = b < 0 and (ap < -A or not q_ok)
+    if deep:
+        ap = -A
+        tp = ((a_th * a_th + a1 * a1 - 2.0 * A * A) / (2.0 * J) - dv) / A
+    else:
+        tp = 0.0
+    t0 = (a_th - ap) / J
+    t2 = (a1 - ap) / J
+    ok = (q_ok or deep) and t0 >= -eps and t2 >= -eps and tp >= -eps
+    rest = ([fmax(t0, 0.0), fmax(tp, 0.0), fmax(t2, 0.0)] if ok
+            else [0.0, 0.0, 0.0])
+    d = [tau, sig] + rest
+    jerks = [0.0 + J, 0.0, 0.0 - J, 0.0, 0.0 + J]
+    p, _, _, vmin, vmax = integrate_row(0.0, v0, a0, d, jerks)
+    valid = ok and vmin >= -vlim and vmax <= vlim
+    return (th + (rest[0] + rest[1] + rest[2]), sgn * p, valid, d,
+            [sgn * x for x in jerks])

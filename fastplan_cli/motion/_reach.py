@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from fastplan_cli._arrays import unique
-from fastplan_cli.motion._extremal import Arc, Problem, arc, breakpoints, family, theta_max
-from fastplan_cli.motion._kernel import bisect, integrate, velocity_change
+from fastplan_cli.motion._extremal import (Arc, Problem, arc, breakpoints, family, family_row,
+                                           theta_max)
+from fastplan_cli.motion._kernel import bisect_row, integrate, velocity_change
 
 _GRID = 40
 
@@ -61,9 +62,7 @@ def curves(c: Problem) -> Curves:
     sg = np.concatenate(sgs)
     br = np.concatenate(brs)
     T, P, valid, _, _ = family(c, theta, sg, br)
-    theta, sg, br = _with_domain_edges(c, theta, sg, br, valid)
-    if theta.size != T.size:
-        T, P, valid, _, _ = family(c, theta, sg, br)
+    theta, sg, br, T, P, valid = _with_domain_edges(c, theta, sg, br, T, P, valid)
     seg_ok = (sg[:-1] == sg[1:]) & (br[:-1] == br[1:]) & valid[:-1] & valid[1:]
     d, s, t_star, ok = velocity_change(c.v0, c.a0, c.v1, c.a1, c.A, c.J)
     j = float(s) * c.J * np.array([1.0, 0.0, -1.0])
@@ -76,26 +75,46 @@ def curves(c: Problem) -> Curves:
 _EDGE_STEPS = 48   # bisection steps for a family's domain edge: 2^-48 of a grid interval
 
 
-def _with_domain_edges(c: Problem, theta, sg, br, valid):
-    """The grid with a point added just inside each edge of a family's domain that falls
-    between two grid points. Without it the durations between the edge and the first valid
-    grid point (T rises steeply there) belong to no grid interval, so no profile of such a
-    duration is found although one exists (seen: 9.14-10.36 s of a row transition's axis)."""
+def _with_domain_edges(c: Problem, theta, sg, br, T, P, valid):
+    """The grid (pushes, directions, roots and the family's T, P, valid there) with a point
+    added just inside each edge of a family's domain that falls between two grid points.
+    Without it the durations between the edge and the first valid grid point (T rises steeply
+    there) belong to no grid interval, so no profile of such a duration is found although one
+    exists (seen: 9.14-10.36 s of a row transition's axis)."""
     k = np.nonzero((sg[:-1] == sg[1:]) & (br[:-1] == br[1:]) & (valid[:-1] != valid[1:]))[0]
     if k.size == 0:
-        return theta, sg, br
+        return theta, sg, br, T, P, valid
     good_right = valid[k + 1]
-    bad = np.where(good_right, theta[k], theta[k + 1])
-    good = np.where(good_right, theta[k + 1], theta[k])
-    for _ in range(_EDGE_STEPS):
-        mid = 0.5 * (bad + good)
-        ok = family(c, mid, sg[k], br[k])[2]
-        good = np.where(ok, mid, good)
-        bad = np.where(ok, bad, mid)
-    new = (good != theta[k]) & (good != theta[k + 1])
-    at = k[new] + 1
-    return (np.insert(theta, at, good[new]), np.insert(sg, at, sg[k][new]),
-            np.insert(br, at, br[k][new]))
+    bad = np.where(good_right, theta[k], theta[k + 1]).tolist()
+    good = np.where(good_right, theta[k + 1], theta[k]).tolist()
+    at, rows = [], []
+    for m, (s, b) in enumerate(zip(sg[k].tolist(), br[k].tolist())):
+        row = None
+        for _ in range(_EDGE_STEPS):
+            mid = 0.5 * (bad[m] + good[m])
+            got = family_row(c, mid, s, b)
+            if got[2]:
+                good[m], row = mid, got
+            else:
+                bad[m] = mid
+        if good[m] != theta[k[m]] and good[m] != theta[k[m] + 1]:
+            at.append(k[m] + 1)
+            rows.append((good[m], s, b, row[0], row[1]))   # good moved: row is its family
+    if not at:
+        return theta, sg, br, T, P, valid
+    cols = list(zip(*rows))
+    return (*(np.insert(x, at, col) for x, col in zip((theta, sg, br, T, P), cols)),
+            np.insert(valid, at, True))
+
+
+def _solve(c: Problem, which: int, level, lo, hi, sg, br, ftol) -> np.ndarray:
+    """Pushes (s), one in each bracket [lo[i], hi[i]] of the family (sg[i], br[i]), at which
+    the family's T (``which`` 0) or P (1) equals ``level[i]`` to ``ftol[i]``."""
+    def root(lv, a, b, s, r, tol):
+        return bisect_row(lambda th: family_row(c, th, s, r)[which] - lv, a, b, ftol=tol)
+
+    return np.array([root(*x) for x in zip(*(np.asarray(y, dtype=float).tolist()
+                                               for y in (level, lo, hi, sg, br, ftol)))])
 
 
 def _crossings(values: np.ndarray, level: np.ndarray, seg_ok: np.ndarray):
@@ -121,8 +140,7 @@ def bounds_at(cv: Curves, Ts):
     sg = cv.sg[k_seg]
     br = cv.br[k_seg]
     target = Ts[k_t]
-    theta = bisect(lambda th: family(c, th, sg, br)[0] - target, lo, hi,
-                   ftol=4e-16 * (1.0 + target))
+    theta = _solve(c, 0, target, lo, hi, sg, br, 4e-16 * (1.0 + target))
     T_r, P_r, valid_r, d_r, j_r = family(c, theta, sg, br)
     U = np.full(n, -np.inf)
     L = np.full(n, np.inf)
@@ -168,8 +186,8 @@ def level_crossings(cv: Curves, dp: float):
     if k_seg.size:
         sg = cv.sg[k_seg]
         br = cv.br[k_seg]
-        theta = bisect(lambda th: family(c, th, sg, br)[1] - dp, cv.theta[k_seg],
-                       cv.theta[k_seg + 1], ftol=1e-14 * abs(dp) + 1e-18)
+        theta = _solve(c, 1, np.full(k_seg.size, dp), cv.theta[k_seg], cv.theta[k_seg + 1],
+                       sg, br, np.full(k_seg.size, 1e-14 * abs(dp) + 1e-18))
         T_r, P_r, valid_r, d_r, j_r = family(c, theta, sg, br)
         for m in np.nonzero(valid_r)[0]:
             out.append((float(T_r[m]), Extremal(float(P_r[m]), d_r[m], j_r[m])))
