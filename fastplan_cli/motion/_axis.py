@@ -7,7 +7,10 @@ profiles of that duration. Private to the package; the public names are re-expor
 
 from __future__ import annotations
 
+import functools
+import struct
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -69,8 +72,33 @@ def tol_p(c: Problem, dp: float, T: float) -> float:
     return 1e-11 + 1e-12 * (abs(dp) + c.V * T)
 
 
+ANALYSED = 64   # analyses kept by :func:`analyse` (a search asks again within a few calls)
+
+
 def analyse(c: Problem, dp: float, axis: str):
-    """Return (Block, {duration: Extremal at an interval end}, Curves) for displacement ``dp``."""
+    """Return (Block, {duration: Extremal at an interval end}, Curves) for displacement ``dp``.
+
+    A pure function of its arguments; the last ANALYSED distinct ones (compared bit for bit,
+    so 0.0 and -0.0 differ) are kept, with their arrays and mapping read-only: a transition's
+    search asks again for what it has just solved (the duration it settled on, when it builds
+    the transition of that duration; a synchronised axis's reachable durations, then its
+    profile), about one call in five when validating the bundled examples."""
+    key = struct.pack("8d", c.v0, c.a0, c.v1, c.a1, c.V, c.A, c.J, dp)
+    return _analysed(key, c, dp, axis)
+
+
+@functools.lru_cache(maxsize=ANALYSED)
+def _analysed(key: bytes, c: Problem, dp: float, axis: str):
+    block, edges, cv = _analyse(c, dp, axis)
+    arrays = [cv.theta, cv.sg, cv.br, cv.T, cv.P, cv.valid, cv.seg_ok, cv.star.d, cv.star.j]
+    arrays += [x for a in cv.arcs for x in (a.d1, a.j1, a.d2, a.j2)]
+    arrays += [x for e in edges.values() for x in (e.d, e.j)]
+    for x in arrays:
+        x.setflags(write=False)
+    return block, MappingProxyType(edges), cv
+
+
+def _analyse(c: Problem, dp: float, axis: str):
     cv = _reach.curves(c)
     if not np.isfinite(cv.t_star):
         raise MotionError(
