@@ -418,8 +418,13 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
     t_end = prev.end_ns
     a = prev.feed(np.array([t_end]))
 
-    def target(T):
-        return _state_at(ctx, line_at, t_end + ceil_ns(T))
+    ends: dict[int, FeedState] = {}
+
+    def target(T):          # each instant fitted once: the searches below ask again
+        t = t_end + ceil_ns(T)
+        if t not in ends:
+            ends[t] = _state_at(ctx, line_at, t)
+        return ends[t]
 
     what = (f"transition to row {piece.row}" if piece.row is not None else
             f"change to the {piece.label} position")
