@@ -172,7 +172,9 @@ def fit_sky(line: SkyLine, t0_ns: int, t1_ns: int, site, eop, atm, frame: bool =
             return s.T
         sn = atco13_dirs(ra, dec + EPS_SKY, t_ns, site, eop, atm)
         se = atco13_dirs(ra + EPS_SKY / np.cos(dec), dec, t_ns, site, eop, atm)
-        s0 = atco13_dirs(ra, dec, t_ns, site, eop, atm)
+        # The frame's differences are taken from the same place without space motion (s
+        # itself, for a line that has no fixed source).
+        s0 = s if line.target is None else atco13_dirs(ra, dec, t_ns, site, eop, atm)
         n = sn - s0
         n = _unit(n - np.sum(n * s, 1)[:, None] * s)
         e = se - s0
