@@ -18,6 +18,7 @@ import click
 from . import __version__
 from .app import EXIT_INFEASIBLE, EXIT_INVALID, EXIT_OK, error_lines
 from .errors import Terminated
+from .processes import keep_freed_memory
 
 
 def _fail(exc: BaseException, debug: bool, file: Path | None = None) -> int:
@@ -112,6 +113,7 @@ class _Group(click.Group):
         if "--debug" in args[:end]:
             args = ["--debug"] + [a for a in args[:end] if a != "--debug"] + args[end:]
         previous = _on_sigterm()
+        keep_freed_memory()
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **kw)
         except (KeyboardInterrupt, Terminated) as exc:

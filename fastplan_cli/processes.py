@@ -1,5 +1,6 @@
-"""Child processes that end with their parent (Linux): a batch worker or the chunk process
-whose parent is killed (SIGKILL, out of memory) must not live on as an orphan."""
+"""Process-level settings (Linux): child processes that end with their parent (a batch worker
+or the chunk process whose parent is killed, SIGKILL or out of memory, must not live on as an
+orphan), and the allocator's thresholds."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ import signal
 import sys
 
 PR_SET_PDEATHSIG = 1
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3          # mallopt parameters (glibc malloc.h)
+MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024              # glibc's largest (64-bit)
+TRIM_THRESHOLD_BYTES = 128 * 1024 * 1024
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -23,3 +27,23 @@ def die_with_parent(parent_pid: int) -> None:
             pass
     if os.getppid() != parent_pid:
         os._exit(143)
+
+
+def keep_freed_memory() -> None:
+    """Let glibc's malloc serve arrays of up to MMAP_THRESHOLD_BYTES from its heap and keep
+    up to TRIM_THRESHOLD_BYTES of freed heap (mallopt; Linux with glibc only, elsewhere
+    nothing). By default every array above a few MB is a fresh mapping and freed memory at
+    the heap's top is returned as soon as it passes twice that, so the searches' large
+    temporaries (a vibration trace's (frequencies, steps) weights, the stencil points'
+    kinematics) fault in new pages on every call: validating drift.yaml took 113 000 page
+    faults, 18 000 with this. The numbers computed are the same; the fork children (the chunk
+    process, batch workers) inherit it."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None)
+        libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+        libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
+    except (OSError, AttributeError):
+        pass

@@ -1,0 +1,37 @@
+"""processes.keep_freed_memory: large temporaries reuse freed heap instead of new pages."""
+
+import platform
+import subprocess
+import sys
+
+import pytest
+
+CHURN = """
+import resource, sys
+import numpy as np
+if sys.argv[1] == "keep":
+    from fastplan_cli.processes import keep_freed_memory
+    keep_freed_memory()
+x = np.ones((241, 1000), dtype=complex)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(30):
+    a, b, c = -x, 2.0 * x, x + 1.0      # three 3.9 MB temporaries alive at once
+    del a, b, c
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+def _faults(mode: str) -> int:
+    out = subprocess.run([sys.executable, "-c", CHURN, mode], capture_output=True, text=True,
+                         check=True)
+    return int(out.stdout)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc",
+                    reason="mallopt is glibc's")
+def test_freed_temporaries_are_reused_without_page_faults():
+    default, kept = _faults("default"), _faults("keep")
+    # By default each round maps its three arrays afresh (about 3 x 950 pages); kept, only
+    # the first round touches new pages.
+    assert default > 20_000
+    assert kept < 0.2 * default
