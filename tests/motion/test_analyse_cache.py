@@ -15,7 +15,10 @@ def test_the_same_problem_gets_the_same_result():
     a = _axis.analyse(_problem(), 1.5, "x")
     b = _axis.analyse(_problem(), 1.5, "x")
     assert b[0] is a[0] and b[2] is a[2]
-    assert _axis.analyse(_problem(), 1.5 + 1e-12, "x")[2] is not a[2]
+    # Another displacement is another analysis (its reachable set, a function of the problem
+    # alone, may be shared: motion/_reach.py keeps those too).
+    other = _axis.analyse(_problem(), 1.5 + 1e-12, "x")
+    assert other is not a and other[1] is not a[1]
 
 
 def test_zeros_of_either_sign_are_distinct_problems():
