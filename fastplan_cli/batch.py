@@ -49,9 +49,10 @@ class Result:
     problems: list | None = None
 
     def to_json(self) -> dict:
+        from .units import NS
         d = asdict(self)
         d["warnings"] = list(self.warnings)
-        d["duration_s"] = ((self.end_ns - self.start_ns) / 1e9
+        d["duration_s"] = ((self.end_ns - self.start_ns) / NS
                            if self.start_ns is not None and self.end_ns is not None else None)
         return d
 

@@ -203,8 +203,9 @@ def plan_cmd(ctx, request, out, config, rate_hz, iers_file, scene, quiet, verbos
         where = "standard output" if str(out) == "-" else out
         click.echo(f"wrote {where} ({summary['samples']} samples per topic)", err=True)
         if verbose:
-            from .report.info import utc
-            click.echo(f"planned {utc(summary['start_ns'])} to {utc(summary['end_ns'])} in "
+            from .units import utc
+            click.echo(f"planned {utc(summary['start_ns'], digits=3)} to "
+                       f"{utc(summary['end_ns'], digits=3)} in "
                        f"{time.perf_counter() - t0:.2f} s", err=True)
 
 

@@ -2,7 +2,8 @@
 
 A value states its unit (``"15 arcsec/s"``, ``"20 min"``); a bare number where a unit is needed
 is an error that shows the expected form, never a guess. Inside fastplan everything is SI and
-radians, except where a name says otherwise (``pressure_hpa``, ``temperature_c``).
+radians, except where a name says otherwise (``pressure_hpa``, ``temperature_c``). Time is
+integer nanoseconds since the Unix epoch at the edges (:data:`NS`, :func:`utc`).
 """
 
 from __future__ import annotations
@@ -261,3 +262,26 @@ def beyond(value: float, limit: float, digits: int = 6) -> tuple[str, str]:
         if a != b:
             return a, b
     return a, b
+
+
+# Time: integer ns since the Unix epoch (UTC) at the edges, float seconds inside the maths.
+NS = 1_000_000_000
+"""Nanoseconds in a second."""
+
+DAY_NS = 86_400 * NS
+"""Nanoseconds in a day of UTC (no leap seconds: Unix time)."""
+
+
+def utc(t_ns: int, digits: int = 0, exact: bool = False) -> str:
+    """ISO 8601 UTC text of ``t_ns`` (integer ns since the Unix epoch), e.g.
+    ``2026-12-13T16:00:00Z``: the second with ``digits`` decimals (0 to 9, truncated;
+    3 gives milliseconds), or with ``exact`` every decimal up to the last that is not zero
+    (none for a whole second)."""
+    import datetime as _dt
+    sec, frac = divmod(int(t_ns), NS)
+    text = _dt.datetime.fromtimestamp(sec, _dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
+    if exact:
+        decimals = f".{frac:09d}".rstrip("0") if frac else ""
+    else:
+        decimals = f".{frac // 10 ** (9 - digits):0{digits}d}" if digits else ""
+    return text + decimals + "Z"

@@ -37,7 +37,6 @@ at tiny sizes (CI runs it to prove the benchmarks still work and asserts nothing
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import math
 import os
@@ -55,8 +54,8 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
 from fastplan_cli.sky import astrometry as A  # noqa: E402
+from fastplan_cli.units import NS, utc  # noqa: E402
 
-NS = 1_000_000_000
 SITE = A.Site(math.radians(106.856594), math.radians(25.652939), 1110.0)   # configs/fast.yaml
 ATMOSPHERE = A.Atmosphere(887.0, 8.0, 0.8)
 NIGHT_START_NS = (1797120000 + 10 * 3600 + 1800) * NS     # 2026-12-13T10:30:00Z
@@ -76,10 +75,6 @@ SOURCES = [
     ("3c433", 320.937, 25.070), ("b2021p51", 305.380, 51.910), ("3c446", 336.447, -4.950),
     ("3c454.3", 343.491, 16.148), ("ngc7331", 339.267, 34.416),
 ]
-
-
-def _utc(t_ns: int) -> str:
-    return dt.datetime.fromtimestamp(t_ns // NS, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
 def _target(ra_deg, dec_deg):
@@ -137,7 +132,7 @@ def _yaml(obs, rate_hz) -> str:
              "start_from: park", "observations:"]
     for mode, name, ra, dec, t, dur in obs:
         lines += [f"  - name: {name}", f"    mode: {'MultiBeamOTF' if mode == 'otf' else 'track'}",
-                  f"    target: {{ra: {ra} deg, dec: {dec} deg}}", f"    start: {_utc(t)}"]
+                  f"    target: {{ra: {ra} deg, dec: {dec} deg}}", f"    start: {utc(t)}"]
         if mode == "otf":
             lines += [f"    scan: {{direction: ra, speed: {OTF_SPEED:g} arcsec/s, length: "
                       f"{OTF_ROW_ARCMIN:g} arcmin, rows: {OTF_ROWS}, spacing: 21.66 arcmin, "

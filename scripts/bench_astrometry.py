@@ -19,11 +19,12 @@ import erfa
 import numpy as np
 
 from fastplan_cli.sky import astrometry as A
+from fastplan_cli.units import NS
 
 SITE = A.Site(math.radians(106.856594), math.radians(25.652939), 1110.0)
 EOP = A.EarthOrientation(-0.3217, 0.231 * A.ARCSEC, 0.367 * A.ARCSEC, "benchmark values")
 ATMOSPHERE = A.Atmosphere(888.0, 15.0, 0.8)
-T0_NS = 1_710_000_000 * A.NS_PER_S  # 2024-03-09 16:00 UTC
+T0_NS = 1_710_000_000 * NS  # 2024-03-09 16:00 UTC
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -43,7 +44,7 @@ def main(argv=None) -> int:
     n = args.n or (3600 if args.quick else 36000)
     repeats_fast, repeats_ref = (3, 1) if args.quick else (15, 5)
 
-    t = T0_NS + np.arange(n, dtype=np.int64) * (A.NS_PER_S // 10)
+    t = T0_NS + np.arange(n, dtype=np.int64) * (NS // 10)
     u1, u2 = A.utc_jd(t)
     meridian = float(np.mod(erfa.era00(u1[0], u2[0]) + SITE.longitude, 2 * math.pi))
     target = A.Target(meridian, SITE.latitude + math.radians(0.5))

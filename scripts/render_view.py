@@ -221,7 +221,7 @@ def main(argv=None):
         conf = layout[pid]
         camera = Camera(conf["cameraState"], poses[conf["followTf"]][1], R0, aspect)
         draw(ax, camera, entities, poses, conf["foxglovePanelTitle"])
-    from fastplan_cli.plan.timeline import utc
+    from fastplan_cli.units import utc
     fig.suptitle(f"{utc(t_ns)}: {feed['segment']} {feed['observation']}, zenith angle "
                  f"{feed['zenith_angle_deg']:.1f} deg (matplotlib rendering of the layout's "
                  "3D panels, not Foxglove)", fontsize=8)

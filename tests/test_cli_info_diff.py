@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from fastplan_cli.report import info as inspect
 from fastplan_cli.cli import main
 from fastplan_cli.output.reader import read_plan
+from fastplan_cli.units import utc
 from test_cli import short_track
 
 
@@ -119,7 +120,7 @@ def test_diff_of_a_changed_request(plans):
     first = re.search(r"the first at (\S+) \((\d+) ns, message (\d+)\)$", lines[feed])
     t = read_plan(plans["a"]).topics["/feed"].t_ns
     assert first and int(first[2]) == t[int(first[3])]
-    assert first[1] == inspect.utc(int(first[2]))
+    assert first[1] == utc(int(first[2]), digits=3)
     assert any(line.startswith("  position.* (3 fields): ") for line in lines[feed:])
     meta = lines.index("metadata:")
     assert lines[meta + 1].startswith("  request_sha256: '")

@@ -12,7 +12,7 @@ from fastplan_cli.sky import beams, scans
 from fastplan_cli.plan.checks import violations
 from fastplan_cli.plan.planner import Options, build_plan, chunks, setpoints
 from fastplan_cli.input.request import parse_request
-from fastplan_cli.plan.timeline import NS
+from fastplan_cli.units import NS
 
 ROOT = Path(__file__).resolve().parents[1]
 REQ = ROOT / "configs" / "requests"

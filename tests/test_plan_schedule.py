@@ -16,7 +16,7 @@ from fastplan_cli.cli import main
 from fastplan_cli.errors import InfeasibleError
 from fastplan_cli.input.request import parse_request
 from fastplan_cli.plan import planner
-from fastplan_cli.plan.timeline import NS
+from fastplan_cli.units import NS
 from planio import read_plan
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,6 +19,7 @@ from fastplan_cli.errors import UsageError
 from fastplan_cli.output import reader
 from fastplan_cli.output.reader import PlanStream, read_end_state, read_plan
 from fastplan_cli.report import info
+from fastplan_cli.units import utc
 from test_cli import short_track
 
 
@@ -82,7 +83,7 @@ def test_integers_stay_integers(plan):
     text = info.format_diff(report)
     assert "(difference 1500000000 ns, 1.5 s)" in text
     end = p.topics["/segments"].columns["end_ns"][0]
-    assert "end_ns at " in text and f": {end} ({info.utc(int(end))}) -> " in text
+    assert "end_ns at " in text and f": {end} ({utc(int(end), digits=3)}) -> " in text
 
 
 def test_info_json_is_strict_and_exact(plan):

@@ -14,7 +14,7 @@ from fastplan_cli.plan.checks import violations
 from fastplan_cli.errors import InfeasibleError, RequestError
 from fastplan_cli.plan.planner import Options, build_plan, chunks
 from fastplan_cli.input.request import parse_request
-from fastplan_cli.plan.timeline import NS
+from fastplan_cli.units import NS
 
 ROOT = Path(__file__).resolve().parents[1]
 NIGHT = ROOT / "configs" / "requests" / "night-2026-12-13.yaml"
@@ -286,7 +286,7 @@ def test_start_and_termination_stay_within_the_zenith_limit(edge):
     """A track that stays within 40 deg but whose start (termination) segment, which runs on
     along its path, would pass it: refused with enough digits and what would work, and the
     advice works."""
-    from fastplan_cli.plan.timeline import utc
+    from fastplan_cli.units import utc
     rise, set_ = _crab_window()
     if edge == "termination":
         start, dur = set_ - int(300.6 * NS), 300

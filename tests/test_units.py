@@ -40,6 +40,22 @@ def test_period_must_be_whole_ns():
         units.period_ns(units.parse_quantity("3 Hz", "frequency"))
 
 
+T = 1_797_177_600 * units.NS + 987_654_321     # 2026-12-13T16:00:00.987654321Z
+
+
+@pytest.mark.parametrize("t_ns,kw,text", [
+    (T, {}, "2026-12-13T16:00:00Z"),
+    (T, {"digits": 3}, "2026-12-13T16:00:00.987Z"),         # truncated, not rounded
+    (T, {"digits": 9}, "2026-12-13T16:00:00.987654321Z"),
+    (T - 321, {"exact": True}, "2026-12-13T16:00:00.987654Z"),
+    (T - 987_654_321, {"exact": True}, "2026-12-13T16:00:00Z"),
+    (T - 987_654_321, {"digits": 3}, "2026-12-13T16:00:00.000Z"),
+    (units.DAY_NS - 1, {"digits": 3}, "1970-01-01T23:59:59.999Z"),
+])
+def test_utc_text_of_an_instant(t_ns, kw, text):
+    assert units.utc(t_ns, **kw) == text
+
+
 @pytest.mark.parametrize("text,deg", [
     ("05h34m31.94s", (5 + 34 / 60 + 31.94 / 3600) * 15), ("05:34:31.94", 83.63308333333333),
     ("83.633 deg", 83.633), ("0h", 0.0), ("23:59:59.999", 359.99999583333333)])

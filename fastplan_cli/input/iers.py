@@ -40,7 +40,8 @@ from pathlib import Path
 import erfa
 import numpy as np
 
-from fastplan_cli.sky.astrometry import ARCSEC, NS_PER_S, EarthOrientation
+from fastplan_cli.sky.astrometry import ARCSEC, EarthOrientation
+from fastplan_cli.units import DAY_NS
 from fastplan_cli.errors import FastplanError, Problem, RequestError
 
 __all__ = [
@@ -54,7 +55,6 @@ __all__ = [
 ]
 
 _MJD_UNIX_EPOCH = 40587.0
-_NS_PER_DAY = 86_400 * NS_PER_S
 
 
 class EopRangeError(FastplanError):
@@ -151,8 +151,8 @@ class IersTable:
 def unix_ns_to_mjd(t_ns) -> float | np.ndarray:
     """UTC MJD of Unix-epoch UTC nanoseconds (leap seconds aside, which Unix time leaves out)."""
     t = np.asarray(t_ns, dtype=np.int64)
-    days, rem = np.divmod(t, _NS_PER_DAY)
-    out = _MJD_UNIX_EPOCH + days + rem / _NS_PER_DAY
+    days, rem = np.divmod(t, DAY_NS)
+    out = _MJD_UNIX_EPOCH + days + rem / DAY_NS
     return float(out) if out.ndim == 0 else out
 
 

@@ -16,7 +16,7 @@ from . import schema as S
 from .config import ATMOSPHERE_KEYS, VIBRATION_FIELDS, Atmosphere, band_order
 from ..errors import Problem, RequestError
 from .loader import load_nodes
-from ..units import period_ns
+from ..units import NS, period_ns
 
 # The characters source names use (B0329+54, 3C 48 written 3c48, NGC_1275.a, J1745-2900), none
 # that breaks a file name or a shell command: no path separators, spaces or control
@@ -110,12 +110,12 @@ class Observation:
         if self.start_ns is None:
             return None
         if self.duration_s is not None:
-            return self.start_ns + round(self.duration_s * 1e9)
+            return self.start_ns + round(self.duration_s * NS)
         if self.scan is not None:
             maps = 2 if self.mode == "basketweave" else 1
-            return self.start_ns + round(maps * self.scan.rows * self.scan.row_duration_s * 1e9)
+            return self.start_ns + round(maps * self.scan.rows * self.scan.row_duration_s * NS)
         if self.cycles is not None:
-            return self.start_ns + round(self.cycles * (self.on_time_s + self.off_time_s) * 1e9)
+            return self.start_ns + round(self.cycles * (self.on_time_s + self.off_time_s) * NS)
         return None
 
 

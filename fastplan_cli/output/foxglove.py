@@ -36,6 +36,7 @@ import numpy as np
 from ..mechanisms.catenary import end_offsets
 from ..mechanisms.rotations import quaternion_from_matrix
 from .encoding import Message, column, json_numbers
+from ..units import NS
 
 FRAME_IDS = ("site", "cabin", "ab_rotator", "feed")
 TF_TOPIC = "/tf"
@@ -88,7 +89,7 @@ def split_time(t_ns) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(t_ns, dtype=np.int64)
     if np.any(t < 0):
         raise ValueError("Foxglove times are unsigned: instants before 1970 cannot be written")
-    return t // 1_000_000_000, t % 1_000_000_000
+    return t // NS, t % NS
 
 
 def stamp(t_ns: int) -> dict:

@@ -566,9 +566,9 @@ def _timed(plan, metadata: dict, drawing) -> list[tuple[int, str, bytes]]:
 
 def _end_log(plan, warnings: list[str]) -> tuple[int, str, bytes]:
     from . import foxglove
-    from ..plan.timeline import utc
+    from ..units import NS, utc
     first, n = plan.grid()
-    s = round((plan.end_ns - plan.start_ns) / 1e9)
+    s = round((plan.end_ns - plan.start_ns) / NS)
     said = f"{len(warnings)} warning{'s' if len(warnings) != 1 else ''}" if warnings else \
         "no warnings"
     text = (f"end of plan at {utc(plan.end_ns)}: {s // 3600}:{s // 60 % 60:02d}:{s % 60:02d} "

@@ -10,7 +10,6 @@ allow (:func:`continuity_violations`), across segment and chunk boundaries alike
 
 from __future__ import annotations
 
-import datetime as _dt
 import math
 from dataclasses import dataclass, replace
 
@@ -18,7 +17,7 @@ import numpy as np
 
 from ..input import limits
 from ..input.config import Config
-from ..units import beyond
+from ..units import NS, beyond, utc
 
 SLACK = 1e-9   # relative allowance for floating-point rounding
 
@@ -37,8 +36,7 @@ class Violation:
     warn_only: bool = False   # the config asks for a warning rather than a failure
 
     def message(self) -> str:
-        t = _dt.datetime.fromtimestamp(self.t_ns / 1e9, _dt.timezone.utc)
-        where = (f"at {t.strftime('%Y-%m-%dT%H:%M:%S.%f')[:-3]}Z ({self.segment} of "
+        where = (f"at {utc(self.t_ns, digits=3)} ({self.segment} of "
                  f"{self.observation!r}) the {self.mechanism} {self.quantity}")
         if math.isnan(self.value):
             return where
@@ -377,7 +375,7 @@ def _pairs(track: Track, config: Config, segment_limits) -> list[Violation]:
         return []
     report = _Report(track)
     dt = np.diff(track.t_ns)
-    h = dt[0] / 1e9 if np.all(dt == dt[0]) else dt / 1e9      # uniform on a plan's grid
+    h = dt[0] / NS if np.all(dt == dt[0]) else dt / NS      # uniform on a plan's grid
     V, A, J = _pair_feed_limits(config, segment_limits, track.segment[:-1], track.segment[1:])
     hp = _per_pair(h, 1)
     angle_units = ("deg", "deg/s", "deg/s^2")

@@ -21,7 +21,8 @@ import numpy as np
 
 from fastplan_cli import motion
 from fastplan_cli.sky import astrometry as astro
-from fastplan_cli.plan.timeline import NS, AngleState, FeedState
+from fastplan_cli.plan.timeline import AngleState, FeedState
+from fastplan_cli.units import NS
 
 
 def _ns(t_ns) -> np.ndarray:

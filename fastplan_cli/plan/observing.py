@@ -29,9 +29,9 @@ from .evaluators import (AlongLine, AnglePath, AngleWarp, FixedDirection, PathFe
 from .stages import (MARGIN, OBS_MARGIN_S, Stretch, ceil_ns, check_observation, check_slot,
                      mechanism_limits, mechanism_peak, start_termination)
 from . import vibration
-from .timeline import NS, AngleState, FeedState, Segment, utc
+from .timeline import AngleState, FeedState, Segment
+from ..units import NS, beyond, utc
 from ..input.request import AUTO
-from ..units import beyond
 
 TRANSITION_MARGIN_S = 120.0    # rows' sky paths are fitted this far beyond their ends
 

@@ -27,7 +27,8 @@ from ..input.request import Observation, Request
 from .observing import check_track_zenith, plan_observation
 from .stages import SHAPED_SPEEDS, hold, ropes, shift, switch
 from . import vibration
-from .timeline import NS, Plan, Segment, utc
+from .timeline import Plan, Segment
+from ..units import NS, utc
 from .._arrays import unique
 
 CHUNK_SAMPLES = 10_000

@@ -28,8 +28,8 @@ from ..mechanisms.states import STENCIL_S, mechanism_states
 from ..mechanisms.rotations import rotation_angle
 from ..motion import shaping
 from . import vibration
-from .timeline import NS, FeedState, Segment
-from ..units import beyond
+from .timeline import FeedState, Segment
+from ..units import NS, beyond
 from .evaluators import (PathFeed, PathMove, Rest, TimeWarp, along, angle_eval, shifted,
                          tau_samples, warped)
 

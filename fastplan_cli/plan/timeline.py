@@ -12,16 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
-NS = 1_000_000_000
-
-
-def utc(t_ns: int, exact: bool = False) -> str:
-    """ISO 8601 UTC text of an instant (whole seconds; ``exact`` adds the nanoseconds that are
-    not zero), for messages."""
-    import datetime as _dt
-    text = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
-    frac = t_ns % NS
-    return text + (f".{frac:09d}".rstrip("0") if exact and frac else "") + "Z"
+from ..units import NS
 
 
 @dataclass(frozen=True)

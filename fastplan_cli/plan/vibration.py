@@ -33,7 +33,8 @@ import numpy as np
 from ..motion import shaping
 from ..motion.profile import Profile
 from ..mechanisms.states import mechanism_states
-from .timeline import NS, Segment
+from .timeline import Segment
+from ..units import NS
 
 FREQUENCIES = 241          # grid of the band (0.33 mHz apart for 0.12-0.2 Hz)
 MARGIN = 0.95              # the planner keeps the modelled residual within this share of the limit

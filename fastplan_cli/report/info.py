@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import math
 import re
@@ -16,8 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import coverage
-
-NS = 1_000_000_000
+from ..units import NS, utc
 
 # Segment kind -> the feed-limit set of the config (config.json limits.feed.<set>).
 LIMIT_SET = {"observe": "observe", "start": "start", "termination": "termination",
@@ -29,12 +27,6 @@ FIELDS_SHOWN = 4
 
 # Metadata fields that name software versions, ignored by ``diff --ignore-version``.
 VERSION_FIELDS = ("version", "numpy_version", "pyerfa_version", "mcap_version")
-
-
-def utc(t_ns: int) -> str:
-    """ISO 8601 UTC with milliseconds, e.g. 2026-12-13T16:00:00.000Z."""
-    t = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc)
-    return t.strftime("%Y-%m-%dT%H:%M:%S") + f".{(t_ns % NS) // 1_000_000:03d}Z"
 
 
 def _f(x) -> float | None:
@@ -576,7 +568,7 @@ def format_summary(info: dict) -> str:
     sp = info["span"]
     lines.append(f"plan {info['file']}")
     if sp["start_ns"] is not None:
-        lines.append(f"  span {utc(sp['start_ns'])} to {utc(sp['end_ns'])} "
+        lines.append(f"  span {utc(sp['start_ns'], digits=3)} to {utc(sp['end_ns'], digits=3)} "
                      f"({sp['duration_s']:g} s), {sp['samples']} samples per topic at "
                      f"{_num(sp['rate_hz'], fmt='g')} Hz")
     lines += _efficiency_lines(info)
@@ -650,12 +642,13 @@ def _efficiency_lines(info: dict) -> list[str]:
 
 def _observation_line(o: dict) -> str:
     if o.get("parked_from_ns") is not None:
-        when = (f"parked {utc(o['parked_from_ns'])} to {utc(o['parked_until_ns'])} "
-                f"({o['parked_s']:g} s)")
+        when = (f"parked {utc(o['parked_from_ns'], digits=3)} to "
+                f"{utc(o['parked_until_ns'], digits=3)} ({o['parked_s']:g} s)")
     elif o.get("mode") == "park":
         when = "park (does not reach the park position)"
     elif o["start_ns"] is not None:
-        when = f"{utc(o['start_ns'])} to {utc(o['end_ns'])}  observe {o['observe_s']:g} s"
+        when = (f"{utc(o['start_ns'], digits=3)} to {utc(o['end_ns'], digits=3)}  "
+                f"observe {o['observe_s']:g} s")
     else:
         when = "not observed"
     return f"{o['name']:<16} {when}"
@@ -679,7 +672,7 @@ def _segment_table(segs: list[dict], vibration: bool = False) -> list[str]:
         extra = (f" {_num(s.get('rigid_s'), fmt='g'):>10} "
                  f"{_num(s.get('residual_m'), 1e3, '.3f'):>11}") if vibration else ""
         lines.append((f"  {s['kind']:<13} {s['observation']:<16} {s.get('detail') or '':<10} "
-                      f"{utc(s['start_ns']):<25} {s['duration_s']:>10g} "
+                      f"{utc(s['start_ns'], digits=3):<25} {s['duration_s']:>10g} "
                       f"{'' if fmin is None else format(fmin, 'g'):>10}{extra}  "
                       f"{why}").rstrip())
     return lines
@@ -694,7 +687,7 @@ def _peak_text(name: str, p: dict | None, unit: str) -> str:
     if p is None or p["peak"] is None:
         return f"{name} -"
     frac = f" ({p['fraction'] * 100:.0f}%)" if p["fraction"] is not None else ""
-    when = f" at {utc(p['t_ns'])}" if p["t_ns"] is not None and p["peak"] else ""
+    when = f" at {utc(p['t_ns'], digits=3)}" if p["t_ns"] is not None and p["peak"] else ""
     return f"{name} {_deg(p['peak'])} / {_deg(p['limit'])} {unit}{frac}{when}"
 
 
@@ -1106,7 +1099,7 @@ def _show(x, name: str = "") -> str:
     if x is None:
         return "null"
     if isinstance(x, int) and _is_time(name):
-        return f"{x} ({utc(x)})"
+        return f"{x} ({utc(x, digits=3)})"
     return str(x) if not isinstance(x, str) else repr(x)
 
 
@@ -1116,7 +1109,7 @@ def _is_time(name: str) -> bool:
 
 def _when(d: Difference) -> str:
     """Where a difference is: the message's time in UTC and integer ns, and its index."""
-    return f"at {utc(d.t_ns)} ({d.t_ns} ns, message {d.index})"
+    return f"at {utc(d.t_ns, digits=3)} ({d.t_ns} ns, message {d.index})"
 
 
 def _delta_text(d: Difference) -> str:

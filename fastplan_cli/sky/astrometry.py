@@ -56,6 +56,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 
 from .._arrays import unique, unique_inverse
+from ..units import DAY_NS, NS
 
 __all__ = [
     "Site",
@@ -72,14 +73,11 @@ __all__ = [
     "az_zd",
     "windows_within",
     "ARCSEC",
-    "NS_PER_S",
 ]
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 """One arcsecond in radians."""
 
-NS_PER_S = 1_000_000_000
-_NS_PER_DAY = 86_400 * NS_PER_S
 _UNIX_EPOCH_JD = 2440587.5
 
 _ERA_RATE = 2.0 * math.pi * 1.00273781191135448 / 86400.0
@@ -265,7 +263,7 @@ def utc_jd(t_ns) -> tuple[np.ndarray, np.ndarray]:
     86401 s, and so does this (the leap second itself has no Unix representation).
     """
     t = np.asarray(t_ns, dtype=np.int64)
-    days, rem = np.divmod(t, _NS_PER_DAY)
+    days, rem = np.divmod(t, DAY_NS)
     jd1 = _UNIX_EPOCH_JD + days.astype(np.float64)
     day_s = np.full(days.shape, 86400.0)
     for d in unique(days):
@@ -273,7 +271,7 @@ def utc_jd(t_ns) -> tuple[np.ndarray, np.ndarray]:
         step = _tai_utc_s(_UNIX_EPOCH_JD + d + 1.0) - _tai_utc_s(_UNIX_EPOCH_JD + d)
         if step != 0.0:
             day_s[days == d] = 86400.0 + step
-    jd2 = rem.astype(np.float64) / NS_PER_S / day_s
+    jd2 = rem.astype(np.float64) / NS / day_s
     return jd1, jd2
 
 
@@ -405,7 +403,7 @@ class Track:
             raise ValueError(f"Track: instants {int(t.min())}..{int(t.max())} ns lie outside "
                              f"the prepared span {self.t_start_ns}..{self.t_end_ns} ns; "
                              "prepare the track over the whole span")
-        return (t - self.frame.t_ref_ns).astype(np.float64) / NS_PER_S
+        return (t - self.frame.t_ref_ns).astype(np.float64) / NS
 
     def horizon_true(self, t_ns) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Unrefracted topocentric unit vector in ERFA's horizon frame (x south, y east, z up)."""
@@ -496,7 +494,7 @@ def _span(t_start_ns: int, t_end_ns: int) -> tuple[int, float]:
     """Reference instant (span centre, ns) and half-span (s, at least 1 s)."""
     if t_end_ns < t_start_ns:
         raise ValueError(f"span end {t_end_ns} ns is before its start {t_start_ns} ns")
-    span_s = (t_end_ns - t_start_ns) / NS_PER_S
+    span_s = (t_end_ns - t_start_ns) / NS
     if span_s > _MAX_SPAN_S:
         raise ValueError(f"span of {span_s / 86400:.1f} d is longer than the "
                          f"{_MAX_SPAN_S / 86400:.0f} d one track covers; split it")
@@ -507,12 +505,12 @@ def _span(t_start_ns: int, t_end_ns: int) -> tuple[int, float]:
 def _node_astrom(t_ref_ns: int, half_s: float, n: int):
     """apci13 (geocentric ICRS <-> CIRS) parameters at the n Chebyshev nodes of the span."""
     nodes_s = _chebyshev_nodes(0.0, half_s, n)
-    nodes_ns = t_ref_ns + np.round(nodes_s * NS_PER_S).astype(np.int64)
+    nodes_ns = t_ref_ns + np.round(nodes_s * NS).astype(np.int64)
     tt1, tt2 = _tt_jd(nodes_ns)
     astrom, _eo = erfa.apci13(tt1, tt2)
     # Nodes are rounded to whole ns and the series is fitted as if at the exact abscissae:
     # a shift below 0.5 ns, which moves the place by < 1e-19 rad.
-    return (nodes_ns - t_ref_ns).astype(np.float64) / NS_PER_S, astrom
+    return (nodes_ns - t_ref_ns).astype(np.float64) / NS, astrom
 
 
 def prepare_track(target: Target, t_start_ns: int, t_end_ns: int, site: Site,
@@ -566,7 +564,7 @@ def observed_to_icrs(az, zd, t_ns, site: Site, eop: EarthOrientation,
     t_start, t_end = int(t.min()), int(t.max())
     t_ref, half_s = _span(t_start, t_end)
     frame = SiteFrame.build(t_ref, site, eop, atmosphere)
-    t_s = (t - t_ref).astype(np.float64) / NS_PER_S
+    t_s = (t - t_ref).astype(np.float64) / NS
     xa, ya, za = _unrefract(frame, az, zd)
     # Az,El (S=0,E=90) -> -HA,Dec, then undo diurnal aberration and polar motion (atoiq).
     xm = frame.sphi * xa + frame.cphi * za
@@ -663,7 +661,7 @@ def windows_within(target: Target, day_start_ns: int, day_end_ns: int, site: Sit
     def excess(t):
         return track.observed(np.asarray(t, dtype=np.int64))[1] - max_zd
 
-    n = max(2, int(math.ceil((day_end_ns - day_start_ns) / (step_s * NS_PER_S))) + 1)
+    n = max(2, int(math.ceil((day_end_ns - day_start_ns) / (step_s * NS))) + 1)
     grid = unique(np.linspace(day_start_ns, day_end_ns, n).round().astype(np.int64))
     grid = np.concatenate([grid, _extrema(excess, grid)])
     grid = unique(grid)

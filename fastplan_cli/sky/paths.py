@@ -16,8 +16,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from .._arrays import unique
-
-NS = 1_000_000_000
+from ..units import NS
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,8 @@ from ..motion import shaping
 from ..errors import InfeasibleError, MotionError
 from ..mechanisms.rates import taylor_derivatives
 from .paths import ChebyshevPath
-from ..plan.timeline import NS, FeedState
+from ..plan.timeline import FeedState
+from ..units import NS
 
 EPS_SKY = 1e-5          # rad: step for the celestial north/east directions
 WL_UM_RADIO = 1e6       # used only if no atmosphere (ERFA ignores wl then)

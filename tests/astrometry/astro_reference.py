@@ -9,6 +9,7 @@ import erfa
 import numpy as np
 
 from fastplan_cli.sky import astrometry as A
+from fastplan_cli.units import NS
 
 FAST_SITE = A.Site(math.radians(106.856594), math.radians(25.652939), 1110.0)
 # Non-zero UT1-UTC and polar motion, of the size the IERS publishes.
@@ -16,8 +17,8 @@ EOP = A.EarthOrientation(-0.3217, 0.231 * A.ARCSEC, 0.367 * A.ARCSEC, "test valu
 ATMOSPHERE = A.Atmosphere(888.0, 15.0, 0.8)  # fast-facts.md defaults, 21 cm
 
 # 2024-03-09 16:00 UTC, 2019-06-21 00:00 UTC, 2026-11-29 08:30 UTC
-DATES_NS = [1_710_000_000 * A.NS_PER_S, 1_561_075_200 * A.NS_PER_S,
-            1_795_941_000 * A.NS_PER_S]
+DATES_NS = [1_710_000_000 * NS, 1_561_075_200 * NS,
+            1_795_941_000 * NS]
 
 
 def erfa_args(atmosphere):

@@ -19,6 +19,7 @@ import pytest
 
 from astro_reference import ATMOSPHERE, FAST_SITE, separation
 from fastplan_cli.sky import astrometry as A
+from fastplan_cli.units import NS
 from fastplan_cli.input import iers
 
 astropy = pytest.importorskip("astropy")
@@ -27,7 +28,7 @@ from astropy.coordinates import AltAz, EarthLocation, SkyCoord  # noqa: E402
 from astropy.time import Time  # noqa: E402
 from astropy.utils import iers as aiers  # noqa: E402
 
-T0_NS = 1_710_000_000 * A.NS_PER_S  # 2024-03-09 16:00 UTC, measured IERS values
+T0_NS = 1_710_000_000 * NS  # 2024-03-09 16:00 UTC, measured IERS values
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +42,7 @@ def tables():
 
 
 def _astropy_altaz(target, t_ns, dut1_s, atmosphere):
-    t = Time(t_ns // A.NS_PER_S, (t_ns % A.NS_PER_S) / A.NS_PER_S, format="unix", scale="utc")
+    t = Time(t_ns // NS, (t_ns % NS) / NS, format="unix", scale="utc")
     t.delta_ut1_utc = dut1_s
     loc = EarthLocation.from_geodetic(math.degrees(FAST_SITE.longitude) * u.deg,
                                       math.degrees(FAST_SITE.latitude) * u.deg,
@@ -76,7 +77,7 @@ def test_same_earth_orientation_from_both_readers(tables):
 def test_fast_path_matches_astropy_altaz(tables, atmosphere):
     ours, _ = tables
     eo = ours.orientation_at(T0_NS)
-    t = T0_NS + np.linspace(-3 * 3600, 3 * 3600, 241).round().astype(np.int64) * A.NS_PER_S
+    t = T0_NS + np.linspace(-3 * 3600, 3 * 3600, 241).round().astype(np.int64) * NS
     lat = math.degrees(FAST_SITE.latitude)
     # On the meridian at T0 (ERA + longitude, to a degree): near the zenith, near the 40 deg
     # limit south and north, and a lower target.

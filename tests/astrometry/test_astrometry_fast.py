@@ -13,10 +13,11 @@ from hypothesis import strategies as st
 from astro_reference import (ATMOSPHERE, DATES_NS, EOP, FAST_SITE, atco13, erfa_args,
                              radec_separation, separation)
 from fastplan_cli.sky import astrometry as A
+from fastplan_cli.units import NS
 
 MAS = 1e-3 * A.ARCSEC
 LAT_DEG = math.degrees(FAST_SITE.latitude)
-HOUR_NS = 3600 * A.NS_PER_S
+HOUR_NS = 3600 * NS
 DAY_NS = 24 * HOUR_NS
 
 
@@ -56,7 +57,7 @@ def test_fast_path_matches_atco13(t0_ns, atmosphere, span_ns, n):
 def test_fast_path_at_10_hz_for_an_hour():
     """The benchmark's case: N = 36000 samples, 1 h at 10 Hz, within 0.05 arcsec of atco13."""
     t0 = DATES_NS[0]
-    t = t0 + np.arange(36000, dtype=np.int64) * (A.NS_PER_S // 10)
+    t = t0 + np.arange(36000, dtype=np.int64) * (NS // 10)
     target = targets_at(t0)[0]
     az, zd = A.observed(target, t, FAST_SITE, EOP, ATMOSPHERE)
     every = slice(None, None, 10)  # atco13 on every tenth sample keeps the test quick
@@ -66,7 +67,7 @@ def test_fast_path_at_10_hz_for_an_hour():
 
 def test_track_direction_matches_az_zd():
     t0 = DATES_NS[1]
-    t = t0 + np.arange(0, 3600, 7, dtype=np.int64) * A.NS_PER_S
+    t = t0 + np.arange(0, 3600, 7, dtype=np.int64) * NS
     target = targets_at(t0)[1]
     track = A.prepare_track(target, int(t[0]), int(t[-1]), FAST_SITE, EOP, ATMOSPHERE)
     s = track.direction(t)
@@ -86,7 +87,7 @@ def test_overlapping_tracks_agree():
     """One global series per span: two tracks over different spans give the same place."""
     t0 = DATES_NS[2]
     target = targets_at(t0)[2]
-    t = t0 + np.arange(0, 3600, 1, dtype=np.int64) * A.NS_PER_S
+    t = t0 + np.arange(0, 3600, 1, dtype=np.int64) * NS
     a = A.prepare_track(target, t0 - HOUR_NS, t0 + HOUR_NS, FAST_SITE, EOP, ATMOSPHERE)
     b = A.prepare_track(target, t0, t0 + 6 * HOUR_NS, FAST_SITE, EOP, ATMOSPHERE)
     assert np.abs(a.direction(t) - b.direction(t)).max() < 1e-12
@@ -109,7 +110,7 @@ def test_fast_path_is_smooth(which):
     t0 = DATES_NS[0]
     target = targets_at(t0)[which]
     h = 10.0
-    t = t0 - HOUR_NS + np.arange(0, 7200 + h, h).astype(np.int64) * A.NS_PER_S
+    t = t0 - HOUR_NS + np.arange(0, 7200 + h, h).astype(np.int64) * NS
     fast = A.prepare_track(target, int(t[0]), int(t[-1]), FAST_SITE, EOP, ATMOSPHERE).direction(t)
     ref = A.direction(*atco13(target, t))
     for k, (d_fast, d_ref) in enumerate(zip(_central_derivatives(fast, h),
@@ -120,7 +121,7 @@ def test_fast_path_is_smooth(which):
         assert scale > 0.5 * 7.29e-5 ** (k + 1)
         assert np.abs(d_fast - d_ref).max() < 1e-4 * scale + 1e-16, (k, scale)
     # Jerk at 1 s spacing: consecutive values differ by no more than the snap allows.
-    t1 = t0 + np.arange(0, 600, dtype=np.int64) * A.NS_PER_S
+    t1 = t0 + np.arange(0, 600, dtype=np.int64) * NS
     track = A.prepare_track(target, int(t1[0]), int(t1[-1]), FAST_SITE, EOP, ATMOSPHERE)
     j = _central_derivatives(track.direction(t1), 1.0)[2]
     assert np.abs(np.diff(j, axis=-1)).max() < 1e-13
@@ -146,8 +147,8 @@ def test_inverse_matches_atoc13(atmosphere):
        day=st.integers(0, 3650), hour=st.floats(0.0, 24.0))
 def test_observed_to_icrs_inverts_observed(ra, dec, day, hour):
     """Closure: observed then observed_to_icrs returns the (astrometric) target place."""
-    t0 = 1_500_000_000 * A.NS_PER_S + day * DAY_NS + int(hour * 3600) * A.NS_PER_S
-    t = t0 + np.arange(0, 1800, 60, dtype=np.int64) * A.NS_PER_S
+    t0 = 1_500_000_000 * NS + day * DAY_NS + int(hour * 3600) * NS
+    t = t0 + np.arange(0, 1800, 60, dtype=np.int64) * NS
     target = A.Target(ra, dec)
     az, zd = A.observed(target, t, FAST_SITE, EOP, ATMOSPHERE)
     ok = zd < math.radians(80.0)
@@ -182,8 +183,8 @@ def test_utc_jd_matches_dtf2d_including_a_leap_second_day():
              (2024, 3, 9, 16, 0, 0.0)]
     import calendar
     for y, mo, d, hh, mm, ss in cases:
-        t_ns = (calendar.timegm((y, mo, d, hh, mm, 0)) * A.NS_PER_S
-                + round(ss * A.NS_PER_S))
+        t_ns = (calendar.timegm((y, mo, d, hh, mm, 0)) * NS
+                + round(ss * NS))
         jd1, jd2 = A.utc_jd(np.int64(t_ns))
         ref1, ref2 = erfa.dtf2d("UTC", y, mo, d, hh, mm, ss)
         assert abs((jd1 - ref1) + (jd2 - ref2)) < 1e-14

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from fastplan_cli.sky import astrometry as A
+from fastplan_cli.units import NS
 from fastplan_cli.input import iers
 from fastplan_cli.errors import RequestError
 
@@ -73,11 +74,11 @@ def test_predictions_and_trailing_rows_without_values():
     assert not table.is_predicted(61356.0)
     assert table.is_predicted(61356.5)
     assert table.is_predicted([61353.0, 61360.0])
-    eo = table.orientation_at(int((61355.5 - 40587.0) * 86400) * A.NS_PER_S)
+    eo = table.orientation_at(int((61355.5 - 40587.0) * 86400) * NS)
     assert isinstance(eo, A.EarthOrientation)
     assert "measured" in eo.source and PREDICTED.name in eo.source
     assert eo.dut1_s == pytest.approx(table.at(61355.5)[0])
-    eo = table.orientation_at(int((61358.0 - 40587.0) * 86400) * A.NS_PER_S)
+    eo = table.orientation_at(int((61358.0 - 40587.0) * 86400) * NS)
     assert "predicted" in eo.source
 
 
@@ -132,7 +133,7 @@ def test_bundled_astropy_table():
     if table is None:
         pytest.skip("astropy-iers-data is not installed")
     assert "astropy-iers-data" in table.source
-    assert table.covers(iers.unix_ns_to_mjd(1_710_000_000 * A.NS_PER_S))
+    assert table.covers(iers.unix_ns_to_mjd(1_710_000_000 * NS))
     # The 2016 leap-second rows are the fixture's, so the values agree.
     fixture = iers.load_finals2000a(LEAP)
     assert table.at(57753.5) == pytest.approx(fixture.at(57753.5), abs=1e-15)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from fastplan_cli.input import iers
+from fastplan_cli.units import DAY_NS
 
 DATA = Path(__file__).parent / "data"
-DAY_NS = 86_400 * 10**9
 MJD0_NS = -40587 * DAY_NS          # Unix ns of MJD 0
 
 
