@@ -55,19 +55,12 @@ from ..errors import InfeasibleError
 from .chain import Geometry, cabin_rotation_fraction, feed_axis, inverse
 from .rotations import rotation_from_vector
 from .catenary import Catenary
-from .statics import G_STANDARD, MassModel, Rope, catenary_statics
+from .statics import G_STANDARD, MassModel, Rope, catenary_statics, soft_min
 
 
 # Room left below the cabin's tilt range by the optimum the fit is made to (rad): the fit
 # smooths the bend where the limit starts to bind and may overshoot it by a little.
 TILT_HEADROOM = np.deg2rad(0.2)
-
-
-def soft_min(x: np.ndarray, width: float) -> np.ndarray:
-    """Smooth lower bound of the minimum over the last axis, ``-w log sum exp(-x/w)`` (below the
-    true minimum by at most ``w log n``); NaN where any entry is NaN."""
-    m = np.min(x, axis=-1, keepdims=True)
-    return m[..., 0] - width * np.log(np.sum(np.exp(-(x - m) / width), axis=-1))
 
 
 def _horizontal_frame(s: np.ndarray):

@@ -491,9 +491,10 @@ def _merge(res: CableStatics, part: CableStatics, where: np.ndarray) -> CableSta
                                          for f in fields(CableStatics) if f.name != "catenary"})
 
 
-def _soft_min(x, width):
-    """Smooth lower bound of the minimum over the last axis: ``-width log sum exp(-x/width)``
-    (below the true minimum by at most ``width log 6`` for six cables)."""
+def soft_min(x: np.ndarray, width: float) -> np.ndarray:
+    """Smooth lower bound of the minimum over the last axis, ``-w log sum exp(-x/w)`` (below the
+    true minimum by at most ``w log n``, ``w log 6`` for six cables); NaN where any entry is
+    NaN."""
     m = np.min(x, axis=-1, keepdims=True)
     return m[..., 0] - width * np.log(np.sum(np.exp(-(x - m) / width), axis=-1))
 
@@ -538,7 +539,7 @@ def optimal_cabin_tilt(p: np.ndarray, geometry, mass: float, rope: Rope = Rope()
     com = center_of_mass(pose.cabin_center, pose.cabin_rotation, com_offset)
     res = catenary_statics(pose.anchor_points, geometry.towers, com, mass, rope, g,
                            strict=False)
-    curve = _soft_min(res.cabin_tension, width).reshape(n, k)
+    curve = soft_min(res.cabin_tension, width).reshape(n, k)
     tmin = np.min(res.cabin_tension, axis=-1).reshape(n, k)
     best = np.argmax(np.where(np.isnan(curve), -np.inf, curve), axis=-1)
     rows = np.arange(n)

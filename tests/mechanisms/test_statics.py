@@ -264,3 +264,17 @@ def test_the_catenary_balance_holds_with_the_moving_center_of_mass():
     err = statics.relative_wrench_error(wrench, pose.anchor_points, com, cfg.cabin_mass,
                                         cfg.gravity)
     assert np.max(err) < 1e-6
+
+
+def test_soft_min_lies_within_w_log_n_below_the_minimum():
+    rng = np.random.default_rng(7)
+    x = rng.uniform(1e4, 2e5, size=(200, 6))
+    for w in (10.0, 5e3, 2e4):
+        s = statics.soft_min(x, w)
+        assert np.all(s <= x.min(axis=-1))
+        assert np.all(s >= x.min(axis=-1) - w * np.log(6) * (1 + 1e-12))
+    # Six equal tensions: exactly w log 6 below; a NaN anywhere makes the row NaN.
+    assert statics.soft_min(np.full((1, 6), 1e5), 1e3)[0] == pytest.approx(1e5 - 1e3 * np.log(6))
+    x[3, 2] = np.nan
+    s = statics.soft_min(x, 5e3)
+    assert np.isnan(s[3]) and np.all(np.isfinite(np.delete(s, 3)))
