@@ -107,7 +107,7 @@ def test_limits_on_the_sampled_output(night):
 def test_switch_durations_against_the_feed_bound(night):
     plan, res = night
     lim = res.config.feed_limits["switch"]
-    L = motion.Limits(lim.speed, lim.acceleration, lim.jerk)
+    L = motion.Limits.of(lim)
     for seg in plan.segments:
         if not seg.kind.startswith("switch"):
             continue

@@ -39,6 +39,12 @@ class Limits:
     a_max: float
     j_max: float
 
+    @classmethod
+    def of(cls, axis) -> "Limits":
+        """The engine's limits of a config's ``speed``, ``acceleration`` and ``jerk`` (an
+        ``input.config.AxisLimits``, or any value with those three fields)."""
+        return cls(axis.speed, axis.acceleration, axis.jerk)
+
 
 @dataclass(frozen=True)
 class Samples:

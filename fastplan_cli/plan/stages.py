@@ -38,12 +38,8 @@ MARGIN = 0.995           # the search keeps derived peaks below this fraction of
 OBS_MARGIN_S = 600.0     # the sky path is fitted this far beyond each observation
 
 
-def _limits(lim: AxisLimits) -> motion.Limits:
-    return motion.Limits(lim.speed, lim.acceleration, lim.jerk)
-
-
 def mechanism_limits(lim: MechanismLimits) -> motion.Limits:
-    return _limits(lim.limits)
+    return motion.Limits.of(lim.limits)
 
 
 def ceil_ns(t_s: float) -> int:
@@ -334,7 +330,7 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
     ``t0_ns``, with the multibeam from ``m0`` to ``m1`` (rad) in the same duration. With a
     ``budget`` the path profile is shaped (vibration.choose) until the modelled residual
     meets it."""
-    feed_lim = _limits(config.feed_limits["switch"])
+    feed_lim = motion.Limits.of(config.feed_limits["switch"])
     geom = motion.PathGeometry(path.length, path.curvature)
     fastest = motion.path_min_time(geom, feed_lim, axis="feed")
     fmin = fastest.plan.profile.duration

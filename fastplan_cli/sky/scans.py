@@ -691,5 +691,5 @@ def floor_duration(distance: float, lim) -> float:
     """Rest-to-rest time over ``distance`` (m) under the same acceleration and jerk limits
     (and speed), the floor the issue compares transitions against."""
     return motion.min_time(motion.State(0.0), motion.State(distance),
-                           motion.Limits(lim.speed, lim.acceleration, lim.jerk),
+                           motion.Limits.of(lim),
                            axis="floor").profile.duration

@@ -19,6 +19,12 @@ SWITCH = Limits(0.4, 0.025, 0.005)
 PAPER_J = 0.025 ** 2 / 0.4  # Eq. 17: a 400 mm/s change in one triangular 25 mm/s^2 pulse
 
 
+def test_limits_of_a_config_axis():
+    from fastplan_cli.input.config import AxisLimits
+    assert Limits.of(AxisLimits(0.4, 0.025, 0.005)) == SWITCH
+    assert Limits.of(AxisLimits(1.0, 2.0, 3.0)) == Limits(v_max=1.0, a_max=2.0, j_max=3.0)
+
+
 def test_source_switch_time_optimal_521_s():
     plan = min_time(State(0, 0, 0), State(200, 0, 0), SWITCH)
     # 2 x (V/A + A/J) = 42 s of acceleration covering 8.4 m, then 191.6 m at 0.4 m/s.
