@@ -92,8 +92,9 @@ def test_rate_override_and_bad_rate(tmp_path):
     assert r.exit_code == 0 and r.stderr.startswith(f"wrote {out} (")
     r = invoke("plan", short_track(tmp_path), "-o", out, "--rate-hz", "3")
     assert r.exit_code == 2
-    assert r.stderr == "error: --rate-hz: 3 Hz has a period that is not a whole number of ns; " \
-                       "use e.g. 10, 8 or 2\n"
+    assert r.stderr == "error: --rate-hz: 3 Hz has a period of 333333333.333 ns, not a whole " \
+                       "number of ns; use a rate whose period is, e.g. '10 Hz', '8 Hz' or " \
+                       "'2 Hz'\n"
 
 
 def test_traceback_only_with_debug(tmp_path):

@@ -129,6 +129,25 @@ def test_bad_requests(text, expected):
     assert errors(text) == expected
 
 
+@pytest.mark.parametrize("rate,message", [
+    ("3 Hz", "3 Hz has a period of 333333333.333 ns, not a whole number of ns; use a rate whose "
+             "period is, e.g. '10 Hz', '8 Hz' or '2 Hz'"),
+    ("2000 Hz", "'2000 Hz' is above the maximum 1000 Hz"),
+])
+def test_the_config_default_rate_is_checked_as_a_request_rate(rate, message):
+    from pathlib import Path
+
+    from fastplan_cli.input.config import config_from_bytes
+    text = (Path(__file__).resolve().parents[1] / "configs" / "fast.yaml").read_text()
+    old = "\n  rate: 10 Hz "
+    assert text.count(old) == 1
+    line = text[:text.index(old)].count("\n") + 2
+    with pytest.raises(RequestError) as exc:
+        config_from_bytes(text.replace(old, f"\n  rate: {rate} ").encode(), "c.yaml", "c.yaml")
+    assert [p.format() for p in exc.value.problems] == \
+        [f"error: c.yaml:{line}:9: defaults.rate: {message}"]
+
+
 def test_binary_and_non_utf8():
     with pytest.raises(RequestError) as exc:
         parse_request(b"version: 1\n\x00\x01", "b.yaml")

@@ -27,6 +27,9 @@ from .loader import load_nodes
 
 BUNDLED = ("fast",)
 
+# Setpoint rates a plan may have (request, config default and --rate-hz alike), Hz.
+RATE_HZ = (0.1, 1000.0)
+
 
 @dataclass(frozen=True)
 class AxisLimits:
@@ -328,8 +331,8 @@ CONFIG_SPEC = S.Map({
                    required=("payout_rate", "payout_acceleration", "tension_rate", "power")),
     "feed_limits": S.Map({k: _axis() for k in SEGMENT_LIMIT_KINDS},
                          required=SEGMENT_LIMIT_KINDS),
-    "defaults": S.Map({"rate": S.Quantity("frequency", positive=True, minimum=0.1,
-                                          maximum=1000.0),
+    "defaults": S.Map({"rate": S.Quantity("frequency", positive=True, minimum=RATE_HZ[0],
+                                          maximum=RATE_HZ[1], period=True),
                        "atmosphere": ATMOSPHERE_KEYS,
                        "wavelength": S.Quantity("length", positive=True),
                        "iers_table": S.String(description="finals2000A file for UT1-UTC and "
@@ -428,7 +431,7 @@ def _receiver(d) -> Receiver:
 
 
 def config_from_bytes(data: bytes, file: str, source: str) -> Config:
-    from ..units import UnitError, period_ns
+    from ..units import period_ns
     node = load_nodes(data, file)
     v, problems = S.run(CONFIG_SPEC, node, file)
     if problems:
@@ -436,10 +439,7 @@ def config_from_bytes(data: bytes, file: str, source: str) -> Config:
     cr = v["cable_robot"]
     _check_geometry(np.array(cr["towers_m"], dtype=float), np.array(cr["anchors_m"], float),
                     file)
-    try:
-        period = period_ns(v["defaults"]["rate"])
-    except UnitError as exc:
-        raise RequestError([Problem(file, 0, 0, "defaults.rate", str(exc))]) from None
+    period = period_ns(v["defaults"]["rate"])
     geometry = Geometry(
         towers=np.array(cr["towers_m"], dtype=float), anchors=np.array(cr["anchors_m"], float),
         ab_offset=np.array(cr["ab_offset_m"], float),

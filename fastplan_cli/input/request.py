@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import schema as S
-from .config import ATMOSPHERE_KEYS, VIBRATION_FIELDS, Atmosphere, band_order
+from .config import ATMOSPHERE_KEYS, RATE_HZ, VIBRATION_FIELDS, Atmosphere, band_order
 from ..errors import Problem, RequestError
 from .loader import load_nodes
 from ..units import NS, period_ns
@@ -23,9 +23,6 @@ from ..units import NS, period_ns
 # characters, and no leading '.' (hidden files, '..') or '-' (read as an option).
 NAME_PATTERN = r"[A-Za-z0-9_+][A-Za-z0-9._+-]{0,63}"
 MAX_OBSERVATIONS = 1000
-
-# Setpoint rates a plan may have (request, config default and --rate-hz alike), Hz.
-RATE_HZ = (0.1, 1000.0)
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,21 @@ class Resolved:
     eop_named: str | None = None   # the --iers table named explicitly: it must cover the plan
 
 
+def _option_period_ns(rate_hz: float) -> int:
+    """The sample period (ns) of ``--rate-hz``: within the rates a request may ask for, and a
+    whole number of ns as :func:`~fastplan_cli.units.period_ns` checks a request's."""
+    from ..input.config import RATE_HZ
+    from ..units import UnitError, parse_quantity, period_ns
+    lo, hi = RATE_HZ
+    if not lo <= rate_hz <= hi:       # also NaN and infinities
+        raise RequestError([Problem("--rate-hz", 0, 0, "", f"{rate_hz:g} Hz is outside "
+                                    f"{lo:g} to {hi:g} Hz; use e.g. 10, 8 or 2")])
+    try:     # the shortest decimal that reads back as the float: what was typed
+        return period_ns(parse_quantity(f"{rate_hz!r} Hz", "frequency"))
+    except UnitError as exc:
+        raise RequestError([Problem("--rate-hz", 0, 0, "", str(exc))]) from None
+
+
 def resolve(request: Request, options: Options) -> Resolved:
     """Config, rate, atmosphere and the Earth-orientation source, by precedence."""
     base = Path(request.file).parent
@@ -72,17 +87,7 @@ def resolve(request: Request, options: Options) -> Resolved:
                 raise
             raise RequestError([w.problem(p.message) for p in exc.problems]) from None
     if options.rate_hz is not None:
-        from ..input.request import RATE_HZ
-        lo, hi = RATE_HZ
-        if not lo <= options.rate_hz <= hi:       # also NaN and infinities
-            raise RequestError([Problem("--rate-hz", 0, 0, "", f"{options.rate_hz:g} Hz is "
-                                        f"outside {lo:g} to {hi:g} Hz; use e.g. 10, 8 or 2")])
-        period = 1e9 / options.rate_hz
-        if abs(period - round(period)) >= 1e-6:
-            raise RequestError([Problem("--rate-hz", 0, 0, "", f"{options.rate_hz:g} Hz has a "
-                                        "period that is not a whole number of ns; use e.g. 10, "
-                                        "8 or 2")])
-        period_ns = int(round(period))
+        period_ns = _option_period_ns(options.rate_hz)
     elif request.period_ns is not None:
         period_ns = request.period_ns
     else:
@@ -118,7 +123,7 @@ def resolve(request: Request, options: Options) -> Resolved:
             "or an IERS table with --iers; |UT1-UTC| reaches 0.9 s, 13 arcsec of hour angle)"
     site = astro.Site(config.longitude, config.latitude, config.height)
     from ..input.config import pose_rule
-    return Resolved(config, period_ns, 1e9 / period_ns, atmosphere, table, source, site,
+    return Resolved(config, period_ns, NS / period_ns, atmosphere, table, source, site,
                     pose_rule(config), _vibration(request, config),
                     str(options.iers) if options.iers is not None and source != "request"
                     else None)
