@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+"""The golden section's ratio, 0.618..."""
 
 
 def unique(a) -> np.ndarray:
@@ -20,3 +25,25 @@ def unique_inverse(a) -> tuple[np.ndarray, np.ndarray]:
     """``np.unique(a, return_inverse=True)`` for 1-D arrays without NaN."""
     u = unique(a)
     return u, np.searchsorted(u, np.ravel(a))
+
+
+def golden_section(f, a, b, iterations: int, tol: float = 0.0):
+    """Golden-section search for the least value of ``f`` on each bracket ``[a, b]`` (floats,
+    or arrays of brackets searched together; ``f`` unimodal on each): ``iterations`` steps of
+    one evaluation of ``f`` (an array of points, one per bracket) each, fewer once every
+    bracket is narrower than ``tol``. Returns ``(x, f(x))`` at the better of the last two
+    interior points (the left one on a tie), as arrays of the brackets' shape."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    x1, x2 = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
+    f1, f2 = np.asarray(f(x1), dtype=float), np.asarray(f(x2), dtype=float)
+    for _ in range(iterations):
+        if np.all(b - a < tol):
+            break
+        left = f1 <= f2                  # the least lies in [a, x2]: x1 becomes its x2
+        a, b = np.where(left, a, x1), np.where(left, x2, b)
+        x = np.where(left, b - GOLDEN * (b - a), a + GOLDEN * (b - a))
+        fx = np.asarray(f(x), dtype=float)
+        x1, x2 = np.where(left, x, x2), np.where(left, x1, x)
+        f1, f2 = np.where(left, fx, f2), np.where(left, f1, fx)
+    first = f1 <= f2
+    return np.where(first, x1, x2), np.where(first, f1, f2)

@@ -55,7 +55,7 @@ import erfa
 import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 
-from .._arrays import unique, unique_inverse
+from .._arrays import golden_section, unique, unique_inverse
 from ..units import DAY_NS, NS
 
 __all__ = [
@@ -702,17 +702,6 @@ def _extrema(f, grid: np.ndarray) -> np.ndarray:
     if idx.size == 0:
         return np.zeros(0, dtype=np.int64)
     sign = np.where(d[idx - 1] < 0, 1.0, -1.0)  # +1: a minimum, search for the least value
-    a = grid[idx - 1].astype(np.float64)
-    b = grid[idx + 1].astype(np.float64)
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(60):
-        if np.all(b - a < 1e6):
-            break
-        c1 = b - ratio * (b - a)
-        c2 = a + ratio * (b - a)
-        f1 = sign * f(c1.round().astype(np.int64))
-        f2 = sign * f(c2.round().astype(np.int64))
-        left = f1 < f2
-        b = np.where(left, c2, b)
-        a = np.where(left, a, c1)
-    return (0.5 * (a + b)).round().astype(np.int64)
+    t, _ = golden_section(lambda c: sign * f(c.round().astype(np.int64)), grid[idx - 1],
+                          grid[idx + 1], 60, tol=1e6)
+    return t.round().astype(np.int64)

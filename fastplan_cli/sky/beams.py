@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._arrays import golden_section
+
 PATTERN_PERIOD = math.radians(60.0)   # the hexagonal pattern's symmetry
 
 
@@ -118,20 +120,9 @@ def even_rotations(offsets: np.ndarray, scan_angle: float, step_deg: float = 0.0
     left, right = np.roll(score, 1), np.roll(score, -1)
     peaks = np.nonzero((score >= left) & (score > right) & (score > top * (1 - 1e-2)))[0]
     h = math.radians(step_deg)
-    out = []
-    for k in peaks.tolist():
-        a, b = grid[k] - h, grid[k] + h
-        for _ in range(60):     # golden section on the peak's bracket
-            m1, m2 = b - 0.618033988749895 * (b - a), a + 0.618033988749895 * (b - a)
-            if smallest_gap(cross_scan(offsets, m1, scan_angle)) < \
-                    smallest_gap(cross_scan(offsets, m2, scan_angle)):
-                a = m1
-            else:
-                b = m2
-        best = 0.5 * (a + b)
-        if smallest_gap(cross_scan(offsets, best, scan_angle)) >= top * (1 - 1e-9):
-            out.append(best % (2 * math.pi))
-    return np.array(sorted(out))
+    best, least = golden_section(lambda r: -smallest_gap(cross_scan(offsets, r, scan_angle)),
+                                 grid[peaks] - h, grid[peaks] + h, 60)
+    return np.sort(best[-least >= top * (1 - 1e-9)] % (2 * math.pi))
 
 
 def _wrap(x):
@@ -140,9 +131,11 @@ def _wrap(x):
 
 def auto_rotation(offsets: np.ndarray, scan_angle: float, current: float) -> float:
     """The even rotation (:func:`even_rotations`) nearest the pattern's ``current`` rotation
-    on the sky (rad), so that the mechanism turns least."""
+    on the sky (rad), so that the mechanism turns least; of two as near (to 1e-9 rad: the
+    pattern's mirror images either side of it), the smaller in [0, 2 pi)."""
     cands = even_rotations(offsets, scan_angle)
-    return float(cands[int(np.argmin(np.abs(_wrap(cands - current))))])
+    turn = np.abs(_wrap(cands - current))
+    return float(cands[int(np.argmax(turn <= turn.min() + 1e-9))])
 
 
 # --------------------------------------------------------------------------------------------

@@ -28,6 +28,7 @@ from ..motion import shaping
 from ..errors import InfeasibleError, MotionError
 from ..mechanisms.rates import taylor_derivatives
 from .paths import ChebyshevPath
+from .._arrays import golden_section
 from ..plan.timeline import FeedState
 from ..units import NS
 
@@ -316,7 +317,6 @@ def _minimise_split(cost: Callable[[float], float], lo: float = 1e-3,
     """(cost, beta) at the least ``cost`` over the split beta in [lo, hi]: a golden-section
     search; with ``grid`` > 0 it runs between the neighbours of the best of ``grid`` evenly
     spaced points."""
-    r = (math.sqrt(5) - 1) / 2
     if grid > 0:
         pts = [lo + (hi - lo) * (k + 1) / (grid + 1) for k in range(grid)]
         vals = [cost(p) for p in pts]
@@ -324,19 +324,8 @@ def _minimise_split(cost: Callable[[float], float], lo: float = 1e-3,
         best = (vals[k], pts[k])
         lo, hi = (pts[k - 1] if k > 0 else lo), (pts[k + 1] if k + 1 < grid else hi)
         return min(_minimise_split(cost, lo, hi, iterations), best)
-    a, b = lo, hi
-    x1, x2 = b - r * (b - a), a + r * (b - a)
-    f1, f2 = cost(x1), cost(x2)
-    for _ in range(iterations):
-        if f1 <= f2:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - r * (b - a)
-            f1 = cost(x1)
-        else:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + r * (b - a)
-            f2 = cost(x2)
-    return min((f1, x1), (f2, x2))
+    x, fx = golden_section(lambda beta: cost(float(beta)), lo, hi, iterations)
+    return float(fx), float(x)
 
 
 SHRINK = 0.995   # budget kept back for the gnomonic mapping's own small accelerations
