@@ -47,3 +47,9 @@ def golden_section(f, a, b, iterations: int, tol: float = 0.0):
         f1, f2 = np.where(left, fx, f2), np.where(left, f1, fx)
     first = f1 <= f2
     return np.where(first, x1, x2), np.where(first, f1, f2)
+
+
+def chebyshev_nodes(n: int) -> np.ndarray:
+    """The ``n`` first-kind Chebyshev nodes ``cos(pi (k + 1/2) / n)`` on [-1, 1], k = 0 .. n-1
+    (from +1 down)."""
+    return np.cos(np.pi * (np.arange(n) + 0.5) / n)

@@ -60,3 +60,13 @@ def test_a_maximum_by_the_negated_function_and_the_left_point_on_a_tie():
     assert float(x) == pytest.approx(math.pi / 2, abs=1e-7) and float(fx) == pytest.approx(-1.0)
     x, fx = golden_section(lambda x: np.zeros_like(x), 0.0, 1.0, 0)
     assert float(x) == pytest.approx(1 - (math.sqrt(5) - 1) / 2) and float(fx) == 0.0
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 17, 45])
+def test_chebyshev_nodes_are_the_zeros_of_t_n(n):
+    from numpy.polynomial import chebyshev as C
+    from fastplan_cli._arrays import chebyshev_nodes
+    x = chebyshev_nodes(n)
+    assert x.shape == (n,) and np.all(np.diff(x) < 0) and np.all(np.abs(x) < 1)
+    assert np.max(np.abs(C.chebval(x, [0] * n + [1]))) < 1e-13 * n
+    assert np.allclose(x, -x[::-1], atol=1e-15)      # symmetric about 0

@@ -50,6 +50,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.polynomial.chebyshev import chebvander
 
 from ..errors import InfeasibleError
 from .chain import Geometry, cabin_rotation_fraction, feed_axis, inverse
@@ -74,21 +75,13 @@ def _horizontal_frame(s: np.ndarray):
     return n, m
 
 
-def _chebyshev(x: np.ndarray, degree: int) -> np.ndarray:
-    """``T_0(x) .. T_degree(x)``, shape ``x.shape + (degree + 1,)``."""
-    out = [np.ones_like(x), x]
-    for _ in range(2, degree + 1):
-        out.append(2.0 * x * out[-1] - out[-2])
-    return np.stack(out[:degree + 1], axis=-1)
-
-
 def _exponents(degree: int) -> np.ndarray:
     return np.array([(i, k - i) for k in range(degree + 1) for i in range(k + 1)], dtype=int)
 
 
 def _basis(u: np.ndarray, v: np.ndarray, exponents: np.ndarray) -> np.ndarray:
     d = int(exponents.max())
-    return _chebyshev(u, d)[:, exponents[:, 0]] * _chebyshev(v, d)[:, exponents[:, 1]]
+    return chebvander(u, d)[:, exponents[:, 0]] * chebvander(v, d)[:, exponents[:, 1]]
 
 
 @dataclass(frozen=True)
@@ -142,7 +135,7 @@ class OptimalRule:
         s = feed_axis(p)
         B = _basis(-s[:, 0] / self.sin_fit_za, -s[:, 1] / self.sin_fit_za, self.exponents)
         w = (np.linalg.norm(p, axis=-1) - self.radial_mid) / self.radial_half
-        P = _chebyshev(w, self.g_coef.shape[0] - 1)
+        P = chebvander(w, self.g_coef.shape[0] - 1)
         return np.sum((B @ self.g_coef.T) * P, axis=-1), np.sum((B @ self.h_coef.T) * P, axis=-1)
 
     def rotation_vector(self, p: np.ndarray) -> np.ndarray:
@@ -344,7 +337,7 @@ def fit_rule(p: np.ndarray, rv: np.ndarray, degree: int, sin_fit_za: float, radi
     s = feed_axis(p)
     exps = _exponents(degree)
     B = _basis(-s[:, 0] / sin_fit_za, -s[:, 1] / sin_fit_za, exps)
-    P = _chebyshev((np.linalg.norm(p, axis=-1) - radial_mid) / radial_half, radial_degree)
+    P = chebvander((np.linalg.norm(p, axis=-1) - radial_mid) / radial_half, radial_degree)
     BP = (P[:, :, None] * B[:, None, :]).reshape(B.shape[0], -1)
     # rv_x = -s_y g + s_x h, rv_y = s_x g + s_y h: one linear system in (g, h) coefficients.
     A = np.block([[-s[:, 1:2] * BP, s[:, 0:1] * BP], [s[:, 0:1] * BP, s[:, 1:2] * BP]])

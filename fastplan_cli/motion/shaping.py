@@ -28,6 +28,7 @@ from typing import Callable
 
 import numpy as np
 
+from fastplan_cli._arrays import chebyshev_nodes as unit_chebyshev_nodes
 from fastplan_cli.errors import MotionError
 from fastplan_cli.motion.profile import Limits, Profile, State
 
@@ -126,8 +127,8 @@ def series(parts) -> Shaper:
 
 
 def chebyshev_nodes(n: int, lo: float, hi: float) -> np.ndarray:
-    k = np.arange(1, n + 1)
-    return 0.5 * (lo + hi) - 0.5 * (hi - lo) * np.cos((2 * k - 1) * math.pi / (2 * n))
+    """The ``n`` Chebyshev nodes of [lo, hi], from ``lo`` up."""
+    return 0.5 * (lo + hi) - 0.5 * (hi - lo) * unit_chebyshev_nodes(n)
 
 
 def spread(n: int, lo_hz: float, hi_hz: float, zeta: float, scale: float = 1.0) -> Shaper:

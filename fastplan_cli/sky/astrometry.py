@@ -55,7 +55,7 @@ import erfa
 import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 
-from .._arrays import golden_section, unique, unique_inverse
+from .._arrays import chebyshev_nodes, golden_section, unique, unique_inverse
 from ..units import DAY_NS, NS
 
 __all__ = [
@@ -310,11 +310,6 @@ class _Series:
         return _cheb.chebval((t_s - self.mid_s) / self.half_s, self.coef)
 
 
-def _chebyshev_nodes(mid_s: float, half_s: float, n: int) -> np.ndarray:
-    k = np.arange(n)
-    return mid_s + half_s * np.cos(np.pi * (k + 0.5) / n)
-
-
 def _chebyshev_fit(mid_s: float, half_s: float, values: np.ndarray) -> _Series:
     """Interpolating series through values (n, k) at the n first-kind Chebyshev nodes."""
     n = values.shape[0]
@@ -504,7 +499,7 @@ def _span(t_start_ns: int, t_end_ns: int) -> tuple[int, float]:
 
 def _node_astrom(t_ref_ns: int, half_s: float, n: int):
     """apci13 (geocentric ICRS <-> CIRS) parameters at the n Chebyshev nodes of the span."""
-    nodes_s = _chebyshev_nodes(0.0, half_s, n)
+    nodes_s = half_s * chebyshev_nodes(n)
     nodes_ns = t_ref_ns + np.round(nodes_s * NS).astype(np.int64)
     tt1, tt2 = _tt_jd(nodes_ns)
     astrom, _eo = erfa.apci13(tt1, tt2)

@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from .._arrays import unique
+from .._arrays import chebyshev_nodes, unique
 from ..units import NS
 
 
@@ -39,8 +39,7 @@ class ChebyshevPath:
         span_s = max((end_ns - start_ns) / NS, 1e-3)
         pieces = max(1, int(np.ceil(span_s / piece_s)))
         edges = np.linspace(0.0, span_s, pieces + 1)
-        k = np.arange(degree + 1)
-        x = np.cos(np.pi * (k + 0.5) / (degree + 1))       # Chebyshev nodes on [-1, 1]
+        x = chebyshev_nodes(degree + 1)
         mids, halves = 0.5 * (edges[:-1] + edges[1:]), 0.5 * np.diff(edges)
         t_s = (mids[:, None] + halves[:, None] * x[None, :]).ravel()
         t_ns = start_ns + np.round(t_s * NS).astype(np.int64)
