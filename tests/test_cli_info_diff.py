@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from fastplan_cli.report import info as inspect
 from fastplan_cli.cli import main
 from fastplan_cli.output.reader import read_plan
+from fastplan_cli.plan.timeline import LIMIT_SET
 from fastplan_cli.units import utc
 from test_cli import short_track
 
@@ -52,7 +53,7 @@ def test_info_json(plans):
     feed = {e["kind"]: e for e in info["feed"]}
     limits = plan.config()["limits"]["feed"]
     for kind, e in feed.items():
-        assert e["limit_set"] == inspect.LIMIT_SET[kind]
+        assert e["limit_set"] == LIMIT_SET[kind]
         for q in ("speed", "acceleration", "jerk"):
             assert e[q]["limit"] == limits[e["limit_set"]][q]
             assert 0 <= e[q]["peak"] <= e[q]["limit"] * (1 + 1e-9)

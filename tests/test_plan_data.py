@@ -107,3 +107,25 @@ def test_shifted_evaluators_do_not_nest_and_see_the_original_times():
     got, want = twice.at(t), move.at(t - 750_000_000)
     np.testing.assert_array_equal(got.angle, want.angle)
     assert np.ptp(got.angle) > 0.5
+
+
+def test_every_segment_is_of_a_kind_with_a_config_limit_set(plans):
+    from fastplan_cli.input.config import SEGMENT_LIMIT_KINDS
+    from fastplan_cli.plan.timeline import LIMIT_SET, SEGMENT_KINDS
+    assert set(LIMIT_SET.values()) == set(SEGMENT_LIMIT_KINDS)
+    kinds = set()
+    for name in ("mixed", "drift"):
+        plan, res = plans[name][0]
+        for seg in plan.segments:
+            assert seg.kind in SEGMENT_KINDS and seg.limits == LIMIT_SET[seg.kind]
+            assert res.config.feed_limits[seg.limits] is not None
+            kinds.add(seg.kind)
+    assert {"observe", "start", "termination", "switch_focal", "transition"} <= kinds
+
+
+def test_each_drawing_colours_every_segment_kind():
+    from fastplan_cli.output import foxglove
+    from fastplan_cli.plan.timeline import SEGMENT_KINDS
+    from fastplan_cli.report import plot
+    assert set(foxglove.SEGMENT_COLORS) == set(SEGMENT_KINDS)
+    assert set(plot.SEGMENT_SHADES) == set(SEGMENT_KINDS)

@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import __version__
 from .encoding import Message
+from ..plan.timeline import SEGMENT_KINDS
 
 FORMAT_VERSION = 1
 LIBRARY = f"fastplan {__version__}"
@@ -50,10 +51,6 @@ def _degrees(*fields, unit="deg", nullable=False) -> dict:
     tail = " (null where it is null)" if nullable else ""
     return {f + suffix: _num(f"{f} in {unit}, to 10 significant digits{tail}", nullable)
             for f in fields}
-
-
-SEGMENT_KINDS = ("observe", "start", "termination", "switch_line", "switch_focal", "hold",
-                 "transition")
 
 
 def _schema(title, props, extra_required=()):

@@ -158,7 +158,7 @@ def within_hint(points: list, whole: str, obs, start_ns: int, res, eop) -> str:
 def _observe_segment(ctx: _Ctx, piece: _Piece) -> Segment:
     return Segment(kind="observe", observation=ctx.obs.name, start_ns=piece.start_ns,
                    end_ns=piece.end_ns, feed=SkyFeed(piece.path, ctx.r),
-                   multibeam=angle_eval(None, ctx.angle, 0), sky=AlongLine(piece.line), label=piece.label, row=piece.row, limits="observe")
+                   multibeam=angle_eval(None, ctx.angle, 0), sky=AlongLine(piece.line), label=piece.label, row=piece.row)
 
 
 def _state_at(ctx: _Ctx, line_at, t_ns: int) -> FeedState:
@@ -698,7 +698,6 @@ def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, pi
     mbe = angle_eval(mb, m_cur, t0) if mb is not None else angle_eval(None, ctx.angle, t0)
     return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1, feed=PlaneMove(tr, t0),
                    multibeam=mbe, row=piece.row, label=None,
-                   limits="switch" if kind == "switch_focal" else "transition",
                    info={"limited_by": who, "duration_s": T})
 
 
@@ -795,7 +794,7 @@ def _plan_drift(ctx: _Ctx, start_ns: int) -> ObservationPlan:
     seg = Segment(kind="observe", observation=obs.name, start_ns=start_ns,
                   end_ns=start_ns + dur_ns, feed=Rest(p),
                   multibeam=angle_eval(None, m, start_ns),
-                  sky=FixedDirection(az, zd, site, eop, atm), limits="observe")
+                  sky=FixedDirection(az, zd, site, eop, atm))
     check_observation(seg.feed, seg.start_ns, seg.end_ns, cfg, obs.name, ctx.rule)
     pre = None if res.vibration is None else res.vibration.limit
     return ObservationPlan([seg], start_ns, p, m, seg.end_ns, p, m, {}, start_ns, pre)

@@ -290,7 +290,7 @@ def hold(position: np.ndarray, angle: float, t0_ns: int, t1_ns: int, observation
     """At rest at ``position`` on [t0_ns, t1_ns)."""
     return Segment(kind="hold", observation=observation, start_ns=t0_ns, end_ns=t1_ns,
                    feed=Rest(np.asarray(position, dtype=float)),
-                   multibeam=angle_eval(None, angle, t0_ns), limits="observe")
+                   multibeam=angle_eval(None, angle, t0_ns))
 
 
 @dataclass(frozen=True)
@@ -315,7 +315,6 @@ def _path_segment(kind, path, prof: motion.Profile | None, T: float, t0_ns: int,
                end_ns)
     return Segment(kind=kind, observation=observation, start_ns=t0_ns, end_ns=end_ns,
                    feed=PathMove(path, prof, T, t0_ns), multibeam=angle_eval(mb, m0, t0_ns),
-                   limits="switch",
                    info=info)
 
 
@@ -719,7 +718,7 @@ def _warp_segment(kind: str, P: PathFeed, prof: motion.Profile, edge_ns: int, ed
     check_slot(f"{kind} segment of {observation!r}", T, t0, t0 + dur_ns)
     return Segment(kind=kind, observation=observation, start_ns=t0, end_ns=t0 + dur_ns,
                    feed=TimeWarp(P, prof, edge_ns, edge_tau, is_start),
-                   multibeam=angle_eval(None, m, t0), limits=kind, info=info)
+                   multibeam=angle_eval(None, m, t0), info=info)
 
 
 def start_termination(kind: str, P: PathFeed, edge_ns: int, edge_tau: float, config: Config,

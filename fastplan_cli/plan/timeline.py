@@ -14,6 +14,13 @@ import numpy as np
 
 from ..units import NS
 
+# Segment kind -> the config's feed-limit set that applies to it (config key
+# feed_limits.<set>); SEGMENT_KINDS in this order is the MCAP schemas' enum.
+LIMIT_SET = {"observe": "observe", "start": "start", "termination": "termination",
+             "switch_line": "switch", "switch_focal": "switch", "hold": "observe",
+             "transition": "transition"}
+SEGMENT_KINDS = tuple(LIMIT_SET)
+
 
 @dataclass(frozen=True)
 class FeedState:
@@ -53,8 +60,8 @@ class Segment:
     Its evaluators (plan/evaluators.py, frozen values): ``feed.at(t_ns)`` gives the feed's
     exact state; ``sky.at(t_ns)`` the ICRS (ra, dec) of the beam centre on observing segments
     (else None); ``multibeam.at(t_ns)`` the multibeam angle state.
-    ``limits`` names the feed-limit set of the config that applies (observe, start, ...);
-    ``info`` carries what a reader of the plan wants to know (e.g. which mechanism set the
+    ``kind`` is one of :data:`SEGMENT_KINDS`; :attr:`limits` names the feed-limit set of the
+    config that applies to it. ``info`` carries what a reader of the plan wants to know (e.g. which mechanism set the
     duration of a switch). ``trace``: the cabin-centre acceleration the suspension model was
     given for it (plan/vibration.py), when the plan models one.
     """
@@ -68,13 +75,17 @@ class Segment:
     sky: Evaluator | None = None
     label: str | None = None
     row: int | None = None
-    limits: str = "observe"
     info: dict = field(default_factory=dict)
     trace: object = None
 
     @property
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) / NS
+
+    @property
+    def limits(self) -> str:
+        """The config's feed-limit set for this kind of segment (:data:`LIMIT_SET`)."""
+        return LIMIT_SET[self.kind]
 
 
 @dataclass(frozen=True)

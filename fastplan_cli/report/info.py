@@ -15,12 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import coverage
+from ..plan.timeline import LIMIT_SET
 from ..units import NS, utc
-
-# Segment kind -> the feed-limit set of the config (config.json limits.feed.<set>).
-LIMIT_SET = {"observe": "observe", "start": "start", "termination": "termination",
-             "transition": "transition", "switch_line": "switch", "switch_focal": "switch",
-             "hold": "observe"}
 
 # Differing fields shown per message among the first differing messages of a topic.
 FIELDS_SHOWN = 4

@@ -16,9 +16,10 @@ from ..errors import UsageError
 VIEWS = ("feed", "cables", "rotator", "beams", "sky", "all")
 INSTALL_HINT = "plotting needs matplotlib; install it with: pip install 'fastplan[plot]'"
 
-_SHADE = {"observe": "#d9ead3", "start": "#fce5cd", "termination": "#f4cccc",
-          "transition": "#d9d2e9", "switch_line": "#cfe2f3", "switch_focal": "#c9daf8",
-          "hold": "#eeeeee"}
+# Under the curves, per segment kind (plan/timeline.py SEGMENT_KINDS).
+SEGMENT_SHADES = {"observe": "#d9ead3", "start": "#fce5cd", "termination": "#f4cccc",
+                  "transition": "#d9d2e9", "switch_line": "#cfe2f3", "switch_focal": "#c9daf8",
+                  "hold": "#eeeeee"}
 
 
 def pyplot():
@@ -216,7 +217,7 @@ def _shade(ax, curves, segs, legend=False):
         x0, x1 = curves.times([s["start_ns"], s["end_ns"]])
         label = s["kind"] if legend and s["kind"] not in seen else None
         seen.add(s["kind"])
-        ax.axvspan(x0, x1, color=_SHADE.get(s["kind"], "#eeeeee"), alpha=0.6, lw=0,
+        ax.axvspan(x0, x1, color=SEGMENT_SHADES.get(s["kind"], "#eeeeee"), alpha=0.6, lw=0,
                    label=label)
 
 
