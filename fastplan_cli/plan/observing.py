@@ -29,7 +29,7 @@ from .evaluators import (AlongLine, AnglePath, AngleWarp, FixedDirection, PathFe
 from .stages import (MARGIN, OBS_MARGIN_S, Stretch, ceil_ns, check_observation, check_slot,
                      mechanism_limits, mechanism_peak, start_termination)
 from . import vibration
-from .timeline import AngleState, FeedState, Segment
+from .timeline import LIMIT_SET, AngleState, FeedState, Segment
 from ..units import NS, beyond, utc
 from ..input.request import AUTO
 
@@ -395,8 +395,8 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
     observation as planned (:class:`_Solved`, newest first), whose solutions are tried
     first (:func:`_reused`) and which this one joins."""
     obs, cfg, r = ctx.obs, ctx.cfg, ctx.r
-    change_lim = cfg.feed_limits["switch" if obs.mode == "onoff" else "transition"]
     kind = "switch_focal" if obs.mode == "onoff" else "transition"
+    change_lim = cfg.feed_limits[LIMIT_SET[kind]]
     t_end = prev.end_ns
     a = prev.feed.at(np.array([t_end]))
 

@@ -28,7 +28,7 @@ from ..mechanisms.states import STENCIL_S, mechanism_states
 from ..mechanisms.rotations import rotation_angle
 from ..motion import shaping
 from . import vibration
-from .timeline import FeedState, Segment
+from .timeline import LIMIT_SET, FeedState, Segment
 from ..units import NS, beyond
 from .evaluators import (PathFeed, PathMove, Rest, TimeWarp, along, angle_eval, shifted,
                          tau_samples, warped)
@@ -731,7 +731,7 @@ def start_termination(kind: str, P: PathFeed, edge_ns: int, edge_tau: float, con
     observation exactly at the edge. ``edge_tau``: the path parameter (s) of the edge. With a
     ``budget`` the warp is shaped: convolution keeps tau' = 1, tau'' = 0 at the observation's
     side, and the edge anchoring keeps its position."""
-    lim = config.feed_limits[kind]
+    lim = config.feed_limits[LIMIT_SET[kind]]
     wl = _warp_limits(P, edge_tau, lim)
     if wl is None:
         return None
