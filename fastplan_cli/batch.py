@@ -162,10 +162,11 @@ class DirLock:
         self.fd: int | None = None
 
     def __enter__(self):
+        from .processes import alive
         fd = self._try(self.path)
         if fd is None:
             holder = _recorded_pid(self.path)
-            if holder is None or _alive(holder):
+            if holder is None or alive(holder):
                 pid = f" (pid {holder})" if holder is not None else ""
                 raise UsageError(f"another batch{pid} holds {self.path}; try again when it "
                                  "has finished")
@@ -214,16 +215,6 @@ def _recorded_pid(path: Path) -> int | None:
     except OSError:
         return None
     return int(text) if text.isdigit() else None
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _guarded(task: Callable[..., Result], job: Job, pipeline: bool) -> Result:

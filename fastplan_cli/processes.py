@@ -1,5 +1,6 @@
 """Child processes that end with their parent (Linux): a batch worker or the chunk process
-whose parent is killed (SIGKILL, out of memory) must not live on as an orphan."""
+whose parent is killed (SIGKILL, out of memory) must not live on as an orphan; and whether the
+process that left a lock or a temporary file is still alive."""
 
 from __future__ import annotations
 
@@ -23,3 +24,16 @@ def die_with_parent(parent_pid: int) -> None:
             pass
     if os.getppid() != parent_pid:
         os._exit(143)
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` exists: signal 0 reaches it, or it is someone else's
+    (permission refused), or the number cannot be asked about (too large for the kernel),
+    which callers treat as alive so as to leave its files alone."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, ValueError):
+        return True
+    return True

@@ -267,20 +267,11 @@ class PlanWriter:
         self._w.finish()
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, ValueError):
-        return True    # someone else's process (or unknowable): keep its file
-    return True
-
-
 def remove_stale_temporaries(path: Path) -> list[Path]:
     """Remove temporary files of ``path`` left by writers that died (``SIGKILL``, power loss):
     ``.NAME.PID.XXXX.tmp`` in the target's directory whose PID is not a live process on this
     host. Files of live writers (a parallel batch worker, say) are kept. Returns those removed."""
+    from ..processes import alive
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     prefix = f".{path.name}."
@@ -293,7 +284,7 @@ def remove_stale_temporaries(path: Path) -> list[Path]:
         if not (name.startswith(prefix) and name.endswith(".tmp")):
             continue
         pid, _, rest = name[len(prefix):-len(".tmp")].partition(".")
-        if not (pid.isdigit() and rest) or int(pid) == os.getpid() or _pid_alive(int(pid)):
+        if not (pid.isdigit() and rest) or int(pid) == os.getpid() or alive(int(pid)):
             continue
         try:
             os.unlink(directory / name)
