@@ -30,7 +30,7 @@ from .stages import (MARGIN, OBS_MARGIN_S, Stretch, ceil_ns, check_observation, 
                      mechanism_limits, mechanism_peak, start_termination)
 from . import vibration
 from .timeline import LIMIT_SET, AngleState, FeedState, Segment
-from ..units import NS, beyond, utc
+from ..units import DAY_NS, NS, beyond, utc
 from ..input.request import AUTO
 
 TRANSITION_MARGIN_S = 120.0    # rows' sky paths are fitted this far beyond their ends
@@ -128,10 +128,10 @@ def within_hint(points: list, whole: str, obs, start_ns: int, res, eop) -> str:
     its day in which all of ``points`` (astrometry Targets; ``whole`` names them, a plural
     for several) are within it, and for a map or on/off the starts that fit in them."""
     limit = res.config.max_zenith_angle
-    day = start_ns - start_ns % (86400 * NS)
+    day = start_ns - start_ns % DAY_NS
     windows = None
     for target in points:
-        w = astro.windows_within(target, day, day + 86400 * NS, res.site, eop, res.atmosphere,
+        w = astro.windows_within(target, day, day + DAY_NS, res.site, eop, res.atmosphere,
                                  limit)
         windows = w if windows is None else [(max(a, c), min(b, d)) for a, b in windows
                                              for c, d in w if max(a, c) < min(b, d)]
