@@ -49,9 +49,10 @@ class Result:
     problems: list | None = None
 
     def to_json(self) -> dict:
+        from .units import NS
         d = asdict(self)
         d["warnings"] = list(self.warnings)
-        d["duration_s"] = ((self.end_ns - self.start_ns) / 1e9
+        d["duration_s"] = ((self.end_ns - self.start_ns) / NS
                            if self.start_ns is not None and self.end_ns is not None else None)
         return d
 
@@ -161,10 +162,11 @@ class DirLock:
         self.fd: int | None = None
 
     def __enter__(self):
+        from .processes import alive
         fd = self._try(self.path)
         if fd is None:
             holder = _recorded_pid(self.path)
-            if holder is None or _alive(holder):
+            if holder is None or alive(holder):
                 pid = f" (pid {holder})" if holder is not None else ""
                 raise UsageError(f"another batch{pid} holds {self.path}; try again when it "
                                  "has finished")
@@ -213,16 +215,6 @@ def _recorded_pid(path: Path) -> int | None:
     except OSError:
         return None
     return int(text) if text.isdigit() else None
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _guarded(task: Callable[..., Result], job: Job, pipeline: bool) -> Result:

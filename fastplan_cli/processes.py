@@ -1,6 +1,7 @@
 """Process-level settings (Linux): child processes that end with their parent (a batch worker
 or the chunk process whose parent is killed, SIGKILL or out of memory, must not live on as an
-orphan), and the allocator's thresholds."""
+orphan), whether the process that left a lock or a temporary file is still alive, and the
+allocator's thresholds."""
 
 from __future__ import annotations
 
@@ -47,3 +48,16 @@ def keep_freed_memory() -> None:
         libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
     except (OSError, AttributeError):
         pass
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` exists: signal 0 reaches it, or it is someone else's
+    (permission refused), or the number cannot be asked about (too large for the kernel),
+    which callers treat as alive so as to leave its files alone."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, ValueError):
+        return True
+    return True

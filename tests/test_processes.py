@@ -1,10 +1,14 @@
-"""processes.keep_freed_memory: large temporaries reuse freed heap instead of new pages."""
+"""processes.py: whether the process behind a lock or a temporary file is alive, and
+keep_freed_memory (large temporaries reuse freed heap instead of new pages)."""
 
+import os
 import platform
 import subprocess
 import sys
 
 import pytest
+
+from fastplan_cli.processes import alive
 
 CHURN = """
 import resource, sys
@@ -19,6 +23,17 @@ for _ in range(30):
     del a, b, c
 print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
 """
+
+
+def test_alive_tells_a_running_process_from_one_that_ended():
+    assert alive(os.getpid()) and alive(os.getppid())
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()                         # reaped: its pid names no process
+    assert not alive(child.pid)
+
+
+def test_a_pid_the_kernel_cannot_be_asked_about_counts_as_alive():
+    assert alive(2 ** 70)
 
 
 def _faults(mode: str) -> int:

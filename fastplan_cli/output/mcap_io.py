@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import __version__
 from .encoding import Message
+from ..plan.timeline import SEGMENT_KINDS
 
 FORMAT_VERSION = 1
 LIBRARY = f"fastplan {__version__}"
@@ -50,10 +51,6 @@ def _degrees(*fields, unit="deg", nullable=False) -> dict:
     tail = " (null where it is null)" if nullable else ""
     return {f + suffix: _num(f"{f} in {unit}, to 10 significant digits{tail}", nullable)
             for f in fields}
-
-
-SEGMENT_KINDS = ("observe", "start", "termination", "switch_line", "switch_focal", "hold",
-                 "transition")
 
 
 def _schema(title, props, extra_required=()):
@@ -272,20 +269,11 @@ class PlanWriter:
         self._w.finish()
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, ValueError):
-        return True    # someone else's process (or unknowable): keep its file
-    return True
-
-
 def remove_stale_temporaries(path: Path) -> list[Path]:
     """Remove temporary files of ``path`` left by writers that died (``SIGKILL``, power loss):
     ``.NAME.PID.XXXX.tmp`` in the target's directory whose PID is not a live process on this
     host. Files of live writers (a parallel batch worker, say) are kept. Returns those removed."""
+    from ..processes import alive
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     prefix = f".{path.name}."
@@ -298,7 +286,7 @@ def remove_stale_temporaries(path: Path) -> list[Path]:
         if not (name.startswith(prefix) and name.endswith(".tmp")):
             continue
         pid, _, rest = name[len(prefix):-len(".tmp")].partition(".")
-        if not (pid.isdigit() and rest) or int(pid) == os.getpid() or _pid_alive(int(pid)):
+        if not (pid.isdigit() and rest) or int(pid) == os.getpid() or alive(int(pid)):
             continue
         try:
             os.unlink(directory / name)
@@ -568,9 +556,9 @@ def _timed(plan, metadata: dict, drawing) -> list[tuple[int, str, bytes]]:
 
 def _end_log(plan, warnings: list[str]) -> tuple[int, str, bytes]:
     from . import foxglove
-    from ..plan.timeline import utc
+    from ..units import NS, utc
     first, n = plan.grid()
-    s = round((plan.end_ns - plan.start_ns) / 1e9)
+    s = round((plan.end_ns - plan.start_ns) / NS)
     said = f"{len(warnings)} warning{'s' if len(warnings) != 1 else ''}" if warnings else \
         "no warnings"
     text = (f"end of plan at {utc(plan.end_ns)}: {s // 3600}:{s // 60 % 60:02d}:{s % 60:02d} "

@@ -29,9 +29,9 @@ from .evaluators import (AlongLine, AnglePath, AngleWarp, FixedDirection, PathFe
 from .stages import (MARGIN, OBS_MARGIN_S, Stretch, ceil_ns, check_observation, check_slot,
                      mechanism_limits, mechanism_peak, start_termination)
 from . import vibration
-from .timeline import NS, AngleState, FeedState, Segment, utc
+from .timeline import LIMIT_SET, AngleState, FeedState, Segment
+from ..units import DAY_NS, NS, beyond, utc
 from ..input.request import AUTO
-from ..units import beyond
 
 TRANSITION_MARGIN_S = 120.0    # rows' sky paths are fitted this far beyond their ends
 
@@ -128,10 +128,10 @@ def within_hint(points: list, whole: str, obs, start_ns: int, res, eop) -> str:
     its day in which all of ``points`` (astrometry Targets; ``whole`` names them, a plural
     for several) are within it, and for a map or on/off the starts that fit in them."""
     limit = res.config.max_zenith_angle
-    day = start_ns - start_ns % (86400 * NS)
+    day = start_ns - start_ns % DAY_NS
     windows = None
     for target in points:
-        w = astro.windows_within(target, day, day + 86400 * NS, res.site, eop, res.atmosphere,
+        w = astro.windows_within(target, day, day + DAY_NS, res.site, eop, res.atmosphere,
                                  limit)
         windows = w if windows is None else [(max(a, c), min(b, d)) for a, b in windows
                                              for c, d in w if max(a, c) < min(b, d)]
@@ -159,7 +159,7 @@ def _observe_segment(ctx: _Ctx, piece: _Piece) -> Segment:
     return Segment(kind="observe", observation=ctx.obs.name, start_ns=piece.start_ns,
                    end_ns=piece.end_ns, feed=SkyFeed(piece.path, ctx.r),
                    multibeam=angle_eval(None, ctx.angle, 0), sky=AlongLine(piece.line),
-                   label=piece.label, row=piece.row, limits="observe")
+                   label=piece.label, row=piece.row)
 
 
 def _state_at(ctx: _Ctx, line_at, t_ns: int) -> FeedState:
@@ -396,8 +396,8 @@ def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: b
     observation as planned (:class:`_Solved`, newest first), whose solutions are tried
     first (:func:`_reused`) and which this one joins."""
     obs, cfg, r = ctx.obs, ctx.cfg, ctx.r
-    change_lim = cfg.feed_limits["switch" if obs.mode == "onoff" else "transition"]
     kind = "switch_focal" if obs.mode == "onoff" else "transition"
+    change_lim = cfg.feed_limits[LIMIT_SET[kind]]
     t_end = prev.end_ns
     a = prev.feed.at(np.array([t_end]))
 
@@ -714,7 +714,6 @@ def _transition_segment(ctx, tr, t0: int, t1: int, kind: str, mb, m_cur, who, pi
     return Segment(kind=kind, observation=ctx.obs.name, start_ns=t0, end_ns=t1,
                    feed=PlaneMove(tr, t0),
                    multibeam=mbe, row=piece.row, label=None,
-                   limits="switch" if kind == "switch_focal" else "transition",
                    info=_general(ctx, {"limited_by": who, "duration_s": T},
                                  "feed" if mb is None else "feed and multibeam"))
 
@@ -812,7 +811,7 @@ def _plan_drift(ctx: _Ctx, start_ns: int) -> ObservationPlan:
     seg = Segment(kind="observe", observation=obs.name, start_ns=start_ns,
                   end_ns=start_ns + dur_ns, feed=Rest(p),
                   multibeam=angle_eval(None, m, start_ns),
-                  sky=FixedDirection(az, zd, site, eop, atm), limits="observe")
+                  sky=FixedDirection(az, zd, site, eop, atm))
     check_observation(seg.feed, seg.start_ns, seg.end_ns, cfg, obs.name, ctx.rule)
     pre = None if res.vibration is None else res.vibration.limit
     return ObservationPlan([seg], start_ns, p, m, seg.end_ns, p, m, {}, start_ns, pre)

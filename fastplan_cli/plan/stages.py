@@ -28,8 +28,8 @@ from ..mechanisms.states import STENCIL_S, mechanism_states
 from ..mechanisms.rotations import rotation_angle
 from ..motion import shaping
 from . import vibration
-from .timeline import NS, FeedState, Segment
-from ..units import beyond
+from .timeline import LIMIT_SET, FeedState, Segment
+from ..units import NS, beyond
 from .evaluators import (PathFeed, PathMove, Rest, TimeWarp, along, angle_eval, shifted,
                          tau_samples, warped)
 
@@ -38,12 +38,8 @@ MARGIN = 0.995           # the search keeps derived peaks below this fraction of
 OBS_MARGIN_S = 600.0     # the sky path is fitted this far beyond each observation
 
 
-def _limits(lim: AxisLimits) -> motion.Limits:
-    return motion.Limits(lim.speed, lim.acceleration, lim.jerk)
-
-
 def mechanism_limits(lim: MechanismLimits) -> motion.Limits:
-    return _limits(lim.limits)
+    return motion.Limits.of(lim.limits)
 
 
 def ceil_ns(t_s: float) -> int:
@@ -294,7 +290,7 @@ def hold(position: np.ndarray, angle: float, t0_ns: int, t1_ns: int, observation
     """At rest at ``position`` on [t0_ns, t1_ns)."""
     return Segment(kind="hold", observation=observation, start_ns=t0_ns, end_ns=t1_ns,
                    feed=Rest(np.asarray(position, dtype=float)),
-                   multibeam=angle_eval(None, angle, t0_ns), limits="observe")
+                   multibeam=angle_eval(None, angle, t0_ns))
 
 
 @dataclass(frozen=True)
@@ -320,7 +316,6 @@ def _path_segment(kind, path, prof: motion.Profile | None, T: float, t0_ns: int,
                end_ns)
     return Segment(kind=kind, observation=observation, start_ns=t0_ns, end_ns=end_ns,
                    feed=PathMove(path, prof, T, t0_ns), multibeam=angle_eval(mb, m0, t0_ns),
-                   limits="switch",
                    info=info)
 
 
@@ -336,7 +331,7 @@ def move(kind: str, path, t0_ns: int, m0: float, m1: float, config: Config, obse
     ``budget`` the path profile is shaped (vibration.choose) until the modelled residual
     meets it. Every profile is of the config's ``profile_shape``."""
     shape = motion.SHAPES[config.profile_shape]
-    feed_lim = _limits(config.feed_limits["switch"])
+    feed_lim = motion.Limits.of(config.feed_limits["switch"])
     geom = motion.PathGeometry(path.length, path.curvature)
     fastest = shape.path_min_time(geom, feed_lim, axis="feed")
     fmin = fastest.plan.profile.duration
@@ -728,7 +723,7 @@ def _warp_segment(kind: str, P: PathFeed, prof: motion.Profile, edge_ns: int, ed
     check_slot(f"{kind} segment of {observation!r}", T, t0, t0 + dur_ns)
     return Segment(kind=kind, observation=observation, start_ns=t0, end_ns=t0 + dur_ns,
                    feed=TimeWarp(P, prof, edge_ns, edge_tau, is_start),
-                   multibeam=angle_eval(None, m, t0), limits=kind, info=info)
+                   multibeam=angle_eval(None, m, t0), info=info)
 
 
 def start_termination(kind: str, P: PathFeed, edge_ns: int, edge_tau: float, config: Config,
@@ -743,7 +738,7 @@ def start_termination(kind: str, P: PathFeed, edge_ns: int, edge_tau: float, con
     side, and the edge anchoring keeps its position. The warp is of the config's
     ``profile_shape`` (its boundary accelerations are zero: the paper's shape is defined)."""
     shape = motion.SHAPES[config.profile_shape]
-    lim = config.feed_limits[kind]
+    lim = config.feed_limits[LIMIT_SET[kind]]
     wl = _warp_limits(P, edge_tau, lim)
     if wl is None:
         return None

@@ -12,16 +12,14 @@ from typing import Protocol
 
 import numpy as np
 
-NS = 1_000_000_000
+from ..units import NS
 
-
-def utc(t_ns: int, exact: bool = False) -> str:
-    """ISO 8601 UTC text of an instant (whole seconds; ``exact`` adds the nanoseconds that are
-    not zero), for messages."""
-    import datetime as _dt
-    text = _dt.datetime.fromtimestamp(t_ns // NS, _dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
-    frac = t_ns % NS
-    return text + (f".{frac:09d}".rstrip("0") if exact and frac else "") + "Z"
+# Segment kind -> the config's feed-limit set that applies to it (config key
+# feed_limits.<set>); SEGMENT_KINDS in this order is the MCAP schemas' enum.
+LIMIT_SET = {"observe": "observe", "start": "start", "termination": "termination",
+             "switch_line": "switch", "switch_focal": "switch", "hold": "observe",
+             "transition": "transition"}
+SEGMENT_KINDS = tuple(LIMIT_SET)
 
 
 @dataclass(frozen=True)
@@ -62,8 +60,8 @@ class Segment:
     Its evaluators (plan/evaluators.py, frozen values): ``feed.at(t_ns)`` gives the feed's
     exact state; ``sky.at(t_ns)`` the ICRS (ra, dec) of the beam centre on observing segments
     (else None); ``multibeam.at(t_ns)`` the multibeam angle state.
-    ``limits`` names the feed-limit set of the config that applies (observe, start, ...);
-    ``info`` carries what a reader of the plan wants to know (e.g. which mechanism set the
+    ``kind`` is one of :data:`SEGMENT_KINDS`; :attr:`limits` names the feed-limit set of the
+    config that applies to it. ``info`` carries what a reader of the plan wants to know (e.g. which mechanism set the
     duration of a switch). ``trace``: the cabin-centre acceleration the suspension model was
     given for it (plan/vibration.py), when the plan models one.
     """
@@ -77,13 +75,17 @@ class Segment:
     sky: Evaluator | None = None
     label: str | None = None
     row: int | None = None
-    limits: str = "observe"
     info: dict = field(default_factory=dict)
     trace: object = None
 
     @property
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) / NS
+
+    @property
+    def limits(self) -> str:
+        """The config's feed-limit set for this kind of segment (:data:`LIMIT_SET`)."""
+        return LIMIT_SET[self.kind]
 
 
 @dataclass(frozen=True)

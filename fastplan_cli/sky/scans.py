@@ -28,7 +28,9 @@ from ..motion import shaping
 from ..errors import InfeasibleError, MotionError
 from ..mechanisms.rates import taylor_derivatives
 from .paths import ChebyshevPath
-from ..plan.timeline import NS, FeedState
+from .._arrays import golden_section
+from ..plan.timeline import FeedState
+from ..units import NS
 
 EPS_SKY = 1e-5          # rad: step for the celestial north/east directions
 WL_UM_RADIO = 1e6       # used only if no atmosphere (ERFA ignores wl then)
@@ -317,7 +319,6 @@ def _minimise_split(cost: Callable[[float], float], lo: float = 1e-3,
     """(cost, beta) at the least ``cost`` over the split beta in [lo, hi]: a golden-section
     search; with ``grid`` > 0 it runs between the neighbours of the best of ``grid`` evenly
     spaced points."""
-    r = (math.sqrt(5) - 1) / 2
     if grid > 0:
         pts = [lo + (hi - lo) * (k + 1) / (grid + 1) for k in range(grid)]
         vals = [cost(p) for p in pts]
@@ -325,19 +326,8 @@ def _minimise_split(cost: Callable[[float], float], lo: float = 1e-3,
         best = (vals[k], pts[k])
         lo, hi = (pts[k - 1] if k > 0 else lo), (pts[k + 1] if k + 1 < grid else hi)
         return min(_minimise_split(cost, lo, hi, iterations), best)
-    a, b = lo, hi
-    x1, x2 = b - r * (b - a), a + r * (b - a)
-    f1, f2 = cost(x1), cost(x2)
-    for _ in range(iterations):
-        if f1 <= f2:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - r * (b - a)
-            f1 = cost(x1)
-        else:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + r * (b - a)
-            f2 = cost(x2)
-    return min((f1, x1), (f2, x2))
+    x, fx = golden_section(lambda beta: cost(float(beta)), lo, hi, iterations)
+    return float(fx), float(x)
 
 
 SHRINK = 0.995   # budget kept back for the gnomonic mapping's own small accelerations
@@ -692,5 +682,5 @@ def floor_duration(distance: float, lim) -> float:
     """Rest-to-rest time over ``distance`` (m) under the same acceleration and jerk limits
     (and speed), the floor the issue compares transitions against."""
     return motion.min_time(motion.State(0.0), motion.State(distance),
-                           motion.Limits(lim.speed, lim.acceleration, lim.jerk),
+                           motion.Limits.of(lim),
                            axis="floor").profile.duration
