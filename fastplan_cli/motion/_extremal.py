@@ -190,15 +190,37 @@ def family_row(c: Problem, th: float, sgn: float, b: float):
     it some fifty thousand times per row transition of a map, where numpy's overhead per
     operation would be most of the cost. Returns ``(T, P, valid, durations (5), jerks (5))``
     as floats and lists."""
-    A, J, V = c.A, c.J, c.V
+    d, ok = _push_tail(c, th, sgn, b)
+    jerks = [0.0 + c.J, 0.0, 0.0 - c.J, 0.0, 0.0 + c.J]
+    p, within = _integrated(c, sgn, d, jerks)
+    return (th + (d[2] + d[3] + d[4]), sgn * p, ok and within, d, [sgn * x for x in jerks])
+
+
+def family_row_valid(c: Problem, th: float, sgn: float, b: float) -> bool:
+    """``family_row(c, th, sgn, b)[2]``, without integrating a push whose tail is not
+    admissible (the search for a family's domain edge asks only this)."""
+    d, ok = _push_tail(c, th, sgn, b)
+    return ok and _integrated(c, sgn, d, [0.0 + c.J, 0.0, 0.0 - c.J, 0.0, 0.0 + c.J])[1]
+
+
+def _integrated(c: Problem, sgn: float, d: list, jerks: list) -> tuple[float, bool]:
+    """Final position of the push-family profile ``d`` (unmirrored frame) and whether its
+    velocity stays within V."""
+    vlim = c.V * (1 + LIMIT_EPS)
+    p, _, _, vmin, vmax = integrate_row(0.0, sgn * c.v0, sgn * c.a0, d, jerks)
+    return p, vmin >= -vlim and vmax <= vlim
+
+
+def _push_tail(c: Problem, th: float, sgn: float, b: float) -> tuple[list, bool]:
+    """The phase durations (5) of the push ``th`` and its tail (zeros where the tail is not
+    admissible), and whether it is: :func:`family`'s push and :func:`tail` in floats."""
+    A, J = c.A, c.J
     eps = T_EPS * (1.0 + A / J)
-    vlim = V * (1 + LIMIT_EPS)
     v0, a0, v1, a1 = sgn * c.v0, sgn * c.a0, sgn * c.v1, sgn * c.a1
     tau = fmin(th, fmax((A - a0) / J, 0.0))
     sig = th - tau
     a_th = a0 + J * tau
     v_th = v0 + a0 * tau + 0.5 * J * tau * tau + a_th * sig
-    # tail(v_th, a_th, v1, a1, A, J, b)
     dv = v1 - v_th
     q = 0.5 * (a_th * a_th + a1 * a1 - 2.0 * J * dv)
     q_ok = q >= -1e-12 * A * A
@@ -213,11 +235,6 @@ def family_row(c: Problem, th: float, sgn: float, b: float):
     t0 = (a_th - ap) / J
     t2 = (a1 - ap) / J
     ok = (q_ok or deep) and t0 >= -eps and t2 >= -eps and tp >= -eps
-    rest = ([fmax(t0, 0.0), fmax(tp, 0.0), fmax(t2, 0.0)] if ok
-            else [0.0, 0.0, 0.0])
-    d = [tau, sig] + rest
-    jerks = [0.0 + J, 0.0, 0.0 - J, 0.0, 0.0 + J]
-    p, _, _, vmin, vmax = integrate_row(0.0, v0, a0, d, jerks)
-    valid = ok and vmin >= -vlim and vmax <= vlim
-    return (th + (rest[0] + rest[1] + rest[2]), sgn * p, valid, d,
-            [sgn * x for x in jerks])
+    if not ok:
+        return [tau, sig, 0.0, 0.0, 0.0], False
+    return [tau, sig, fmax(t0, 0.0), fmax(tp, 0.0), fmax(t2, 0.0)], True

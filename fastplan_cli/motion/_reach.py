@@ -15,7 +15,7 @@ import numpy as np
 
 from fastplan_cli._arrays import unique
 from fastplan_cli.motion._extremal import (Arc, Problem, arc, breakpoints, family, family_row,
-                                           theta_max)
+                                           family_row_valid, theta_max)
 from fastplan_cli.motion._kernel import bisect_row, integrate, velocity_change
 
 _GRID = 40
@@ -89,17 +89,15 @@ def _with_domain_edges(c: Problem, theta, sg, br, T, P, valid):
     good = np.where(good_right, theta[k + 1], theta[k]).tolist()
     at, rows = [], []
     for m, (s, b) in enumerate(zip(sg[k].tolist(), br[k].tolist())):
-        row = None
         for _ in range(_EDGE_STEPS):
             mid = 0.5 * (bad[m] + good[m])
-            got = family_row(c, mid, s, b)
-            if got[2]:
-                good[m], row = mid, got
+            if family_row_valid(c, mid, s, b):
+                good[m] = mid
             else:
                 bad[m] = mid
         if good[m] != theta[k[m]] and good[m] != theta[k[m] + 1]:
             at.append(k[m] + 1)
-            rows.append((good[m], s, b, row[0], row[1]))   # good moved: row is its family
+            rows.append((good[m], s, b, *family_row(c, good[m], s, b)[:2]))
     if not at:
         return theta, sg, br, T, P, valid
     cols = list(zip(*rows))

@@ -79,3 +79,19 @@ def test_curves_grid_values_are_the_family_at_the_grid():
         assert np.array_equal(valid, cv.valid)
         inserted += int(np.sum(np.diff(cv.valid.astype(int)) != 0))
     assert inserted > 0
+
+
+def test_family_row_valid_is_family_rows_validity():
+    from fastplan_cli.motion import _extremal as E
+    rng = np.random.default_rng(5)
+    seen = set()
+    for _ in range(3000):
+        V, A, J = 10 ** rng.uniform(-2, 0), 10 ** rng.uniform(-3, -1), 10 ** rng.uniform(-4, -1)
+        c = E.Problem(rng.uniform(-V, V), rng.uniform(-A, A), rng.uniform(-V, V),
+                      rng.uniform(-A, A), V, A, J)
+        th = float(abs(rng.normal()) * rng.choice([0.0, 1.0, 30.0]))
+        sg, br = float(rng.choice([-1.0, 1.0])), float(rng.choice([-1.0, 1.0]))
+        valid = E.family_row(c, th, sg, br)[2]
+        assert E.family_row_valid(c, th, sg, br) == valid
+        seen.add(valid)
+    assert seen == {True, False}
