@@ -18,7 +18,7 @@ import click
 from . import __version__
 from .app import EXIT_INFEASIBLE, EXIT_INVALID, EXIT_OK, error_lines
 from .errors import Terminated
-from .processes import keep_freed_memory
+from .processes import idle_blas_threads_sleep, keep_freed_memory
 
 
 def _fail(exc: BaseException, debug: bool, file: Path | None = None) -> int:
@@ -114,6 +114,7 @@ class _Group(click.Group):
             args = ["--debug"] + [a for a in args[:end] if a != "--debug"] + args[end:]
         previous = _on_sigterm()
         keep_freed_memory()
+        idle_blas_threads_sleep()
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **kw)
         except (KeyboardInterrupt, Terminated) as exc:

@@ -1,6 +1,6 @@
-"""Process-level settings (Linux): child processes that end with their parent (a batch worker
+"""Process-level settings: child processes that end with their parent (Linux; a batch worker
 or the chunk process whose parent is killed, SIGKILL or out of memory, must not live on as an
-orphan), and the allocator's thresholds."""
+orphan), the allocator's thresholds (glibc) and how long OpenBLAS's idle threads spin."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ PR_SET_PDEATHSIG = 1
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3          # mallopt parameters (glibc malloc.h)
 MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024              # glibc's largest (64-bit)
 TRIM_THRESHOLD_BYTES = 128 * 1024 * 1024
+BLAS_THREAD_TIMEOUT = "4"   # OpenBLAS: an idle thread spins 2^4 cycles, then sleeps (default 2^28)
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -47,3 +48,13 @@ def keep_freed_memory() -> None:
         libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
     except (OSError, AttributeError):
         pass
+
+
+def idle_blas_threads_sleep() -> None:
+    """Ask OpenBLAS (numpy's BLAS) to put its idle threads to sleep at once instead of
+    spinning for about 0.1 s after every product (OPENBLAS_THREAD_TIMEOUT, unless already
+    set). The planner makes thousands of small products; on two busy cores the spinning
+    thread took the core the planner needed (validating drift.yaml: 2.75 s of CPU, 1.45 s
+    with this). The threads and their split of the work are the same, so are the numbers.
+    Takes effect only before numpy is first imported."""
+    os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", BLAS_THREAD_TIMEOUT)
