@@ -1,5 +1,7 @@
-"""processes.keep_freed_memory: large temporaries reuse freed heap instead of new pages."""
+"""processes: large temporaries reuse freed heap instead of new pages; OpenBLAS's idle threads
+sleep (set by the CLI before numpy loads)."""
 
+import os
 import platform
 import subprocess
 import sys
@@ -35,3 +37,24 @@ def test_freed_temporaries_are_reused_without_page_faults():
     # the first round touches new pages.
     assert default > 20_000
     assert kept < 0.2 * default
+
+
+def test_idle_blas_threads_sleep_keeps_a_timeout_already_set(monkeypatch):
+    from fastplan_cli import processes
+    monkeypatch.delenv("OPENBLAS_THREAD_TIMEOUT", raising=False)
+    processes.idle_blas_threads_sleep()
+    assert os.environ["OPENBLAS_THREAD_TIMEOUT"] == "4"
+    monkeypatch.setenv("OPENBLAS_THREAD_TIMEOUT", "28")
+    processes.idle_blas_threads_sleep()
+    assert os.environ["OPENBLAS_THREAD_TIMEOUT"] == "28"
+
+
+def test_the_cli_sets_the_timeout_before_numpy_loads():
+    code = ("import os, sys\nfrom fastplan_cli.cli import main\n"
+            "assert 'numpy' not in sys.modules\n"
+            "os.environ.pop('OPENBLAS_THREAD_TIMEOUT', None)\n"
+            "main(['schema'], standalone_mode=False)\n"
+            "import numpy\nprint(os.environ['OPENBLAS_THREAD_TIMEOUT'], file=sys.stderr)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stderr.strip().splitlines()[-1] == "4"
