@@ -169,9 +169,9 @@ def arc(c: Problem, sg: float) -> Arc:
         return Arc(sg, False, math.inf, 0.0, np.zeros(3), j1, np.zeros(3), j2)
     d = np.concatenate([d1, [0.0], d2])
     jj = np.concatenate([j1, [0.0], j2]) * sg
-    p, _, _, vmin, vmax = integrate(0.0, v0, a0, d[None, :], jj[None, :])
-    ok = bool(vmin[0] >= -c.V * (1 + LIMIT_EPS)) and bool(vmax[0] <= c.V * (1 + LIMIT_EPS))
-    return Arc(sg, ok, float(t1 + t2), float(sg * p[0]), d1, j1, d2, j2)
+    p, _, _, vmin, vmax = integrate_row(0.0, v0, a0, d.tolist(), jj.tolist())
+    ok = vmin >= -c.V * (1 + LIMIT_EPS) and vmax <= c.V * (1 + LIMIT_EPS)
+    return Arc(sg, ok, float(t1 + t2), float(sg * p), d1, j1, d2, j2)
 
 
 def _family_small(c: Problem, theta, sg, br):

@@ -16,7 +16,7 @@ import numpy as np
 from fastplan_cli._arrays import unique
 from fastplan_cli.motion._extremal import (Arc, Problem, arc, breakpoints, family, family_row,
                                            family_row_valid, theta_max)
-from fastplan_cli.motion._kernel import bisect_row, integrate, velocity_change
+from fastplan_cli.motion._kernel import bisect_row, integrate_row, velocity_change
 
 _GRID = 40
 
@@ -66,8 +66,8 @@ def curves(c: Problem) -> Curves:
     seg_ok = (sg[:-1] == sg[1:]) & (br[:-1] == br[1:]) & valid[:-1] & valid[1:]
     d, s, t_star, ok = velocity_change(c.v0, c.a0, c.v1, c.a1, c.A, c.J)
     j = float(s) * c.J * np.array([1.0, 0.0, -1.0])
-    p_star, _, _, _, _ = integrate(0.0, c.v0, c.a0, d[None, :], j[None, :])
-    star = Extremal(float(p_star[0]), np.asarray(d), j)
+    p_star = integrate_row(0.0, c.v0, c.a0, d.tolist(), j.tolist())[0]
+    star = Extremal(float(p_star), np.asarray(d), j)
     return Curves(c, theta, sg, br, T, P, valid, seg_ok, (arc(c, 1.0), arc(c, -1.0)),
                   float(t_star) if bool(ok) else np.inf, star)
 
