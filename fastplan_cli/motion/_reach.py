@@ -17,8 +17,8 @@ import numpy as np
 
 from fastplan_cli._arrays import unique
 from fastplan_cli.motion._extremal import (Arc, Problem, arc, breakpoints, family, family_row,
-                                           theta_max)
-from fastplan_cli.motion._kernel import bisect_row, integrate, velocity_change
+                                           family_row_valid, theta_max)
+from fastplan_cli.motion._kernel import bisect_row, integrate_row, velocity_change
 
 _GRID = 40
 
@@ -96,8 +96,8 @@ def sample(c: Problem) -> Curves:
     seg_ok = (sg[:-1] == sg[1:]) & (br[:-1] == br[1:]) & valid[:-1] & valid[1:]
     d, s, t_star, ok = velocity_change(c.v0, c.a0, c.v1, c.a1, c.A, c.J)
     j = float(s) * c.J * np.array([1.0, 0.0, -1.0])
-    p_star, _, _, _, _ = integrate(0.0, c.v0, c.a0, d[None, :], j[None, :])
-    star = Extremal(float(p_star[0]), np.asarray(d), j)
+    p_star = integrate_row(0.0, c.v0, c.a0, d.tolist(), j.tolist())[0]
+    star = Extremal(float(p_star), np.asarray(d), j)
     return Curves(c, theta, sg, br, T, P, valid, seg_ok, (arc(c, 1.0), arc(c, -1.0)),
                   float(t_star) if bool(ok) else np.inf, star)
 
@@ -119,17 +119,15 @@ def _with_domain_edges(c: Problem, theta, sg, br, T, P, valid):
     good = np.where(good_right, theta[k + 1], theta[k]).tolist()
     at, rows = [], []
     for m, (s, b) in enumerate(zip(sg[k].tolist(), br[k].tolist())):
-        row = None
         for _ in range(_EDGE_STEPS):
             mid = 0.5 * (bad[m] + good[m])
-            got = family_row(c, mid, s, b)
-            if got[2]:
-                good[m], row = mid, got
+            if family_row_valid(c, mid, s, b):
+                good[m] = mid
             else:
                 bad[m] = mid
         if good[m] != theta[k[m]] and good[m] != theta[k[m] + 1]:
             at.append(k[m] + 1)
-            rows.append((good[m], s, b, row[0], row[1]))   # good moved: row is its family
+            rows.append((good[m], s, b, *family_row(c, good[m], s, b)[:2]))
     if not at:
         return theta, sg, br, T, P, valid
     cols = list(zip(*rows))
