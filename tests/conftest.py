@@ -26,26 +26,45 @@ except ImportError:  # astropy is a test extra; tests that need it import it the
 
 import pytest as _pytest
 
-from examples import plan_examples, plan_mixed, read_examples
+from examples import GROUP, Examples, plan_mixed, read_examples
 
 
 @_pytest.fixture(scope="session")
-def example_plan(tmp_path_factory, worker_id):
+def shared_dir(tmp_path_factory, worker_id):
+    """A directory that the pytest-xdist workers of this run share (the session's own when
+    there are none)."""
+    if worker_id == "master":
+        return tmp_path_factory.mktemp("shared")
+    shared = tmp_path_factory.getbasetemp().parent / "shared"
+    shared.mkdir(exist_ok=True)
+    return shared
+
+
+@_pytest.fixture(scope="session")
+def examples(shared_dir):
+    return Examples(shared_dir)
+
+
+@_pytest.fixture(scope="session")
+def example_plan(examples):
     """``example_plan(name)``: the MCAP path of the bundled example ``name``, planned once per
     test run (1 Hz, golden IERS excerpt) into a directory the pytest-xdist workers share;
     treat it as read-only."""
-    if worker_id == "master":
-        return plan_examples(tmp_path_factory.mktemp("examples"))
-    shared = tmp_path_factory.getbasetemp().parent / "examples"
-    shared.mkdir(exist_ok=True)
-    return plan_examples(shared)
+    return examples.path
 
 
 @_pytest.fixture(scope="session")
-def mixed_plan(tmp_path_factory):
+def example_build(examples):
+    """``example_build(name)``: ``planner.build_plan``'s (plan, resolved) of the bundled example
+    ``name``, the very planning that ``example_plan(name)`` wrote; treat it as read-only."""
+    return examples.built
+
+
+@_pytest.fixture(scope="session")
+def mixed_plan(shared_dir):
     """The MCAP path of tests/examples.py's MIXED_REQUEST (on/off, park, two-row map at 1 Hz),
-    planned once per session; treat it as read-only."""
-    return plan_mixed(tmp_path_factory.mktemp("mixed"))
+    planned once per test run; treat it as read-only."""
+    return plan_mixed(shared_dir)
 
 
 @_pytest.fixture(scope="session")
@@ -54,10 +73,22 @@ def example_data(example_plan):
     return read_examples(example_plan)
 
 
+EXAMPLE_FIXTURES = {"example_plan", "example_build", "example_data"}
+
+
+def pytest_collection_modifyitems(config, items):
+    # One pytest-xdist group (--dist loadgroup) for the tests of the examples: the worker that
+    # plans an example keeps the planner's result (example_build) and reads the file back once
+    # (example_data). The scheduler hands out the largest groups first.
+    for item in items:
+        if EXAMPLE_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(_pytest.mark.xdist_group(GROUP))
+
+
 # --------------------------------------------------------------------------------------------
 # The pose-rule cache (fastplan_cli/input/rule_cache.py): never the user's own directory. A
-# fresh directory per run (so the first plan with rule: optimal builds it, once), or
-# $FASTPLAN_TEST_CACHE_DIR to keep one between runs.
+# fresh directory per run, shared by its pytest-xdist workers (so that the first plan with rule:
+# optimal builds it, once per run), or $FASTPLAN_TEST_CACHE_DIR to keep one between runs.
 
 import atexit as _atexit
 import shutil as _shutil
@@ -65,7 +96,10 @@ import tempfile as _tempfile
 
 if os.environ.get("FASTPLAN_TEST_CACHE_DIR"):
     os.environ["FASTPLAN_CACHE_DIR"] = os.environ["FASTPLAN_TEST_CACHE_DIR"]
+elif os.environ.get("_FASTPLAN_TEST_RUN_CACHE"):
+    # A pytest-xdist worker: the directory of the process that started it (which removes it).
+    os.environ["FASTPLAN_CACHE_DIR"] = os.environ["_FASTPLAN_TEST_RUN_CACHE"]
 else:
     _cache = _tempfile.mkdtemp(prefix="fastplan-test-cache-")
-    os.environ["FASTPLAN_CACHE_DIR"] = _cache
+    os.environ["FASTPLAN_CACHE_DIR"] = os.environ["_FASTPLAN_TEST_RUN_CACHE"] = _cache
     _atexit.register(_shutil.rmtree, _cache, True)

@@ -2,7 +2,13 @@
 Earth-orientation excerpt (tests/golden/finals2000A-2026-12.txt, MJD 61360-61420, cut unchanged
 from astropy-iers-data 0.2026.11.23's finals2000A.all), so that the plans do not depend on the
 installed astropy-iers-data (each release revises the predictions, which moves the plans by
-tens of microseconds)."""
+tens of microseconds).
+
+Each example is planned once per test run, by whichever pytest-xdist worker asks first, into a
+directory the workers share (:class:`Examples`). The worker that plans it keeps the planner's
+own result as well, so that tests of the plan in memory (segments, setpoints at any instant)
+and tests of the written file share one planning: the tests that use the examples are one xdist
+group (``GROUP``, tests/conftest.py), run by one worker."""
 
 from __future__ import annotations
 
@@ -16,38 +22,83 @@ GOLDEN_IERS = GOLDEN / "finals2000A-2026-12.txt"
 EXAMPLES = sorted(p.stem for p in REQUESTS.glob("*.yaml"))
 # Chained requests need their predecessor planned first, in the same directory.
 CHAIN_NEEDS = {"night-2026-12-14": "night-2026-12-13"}
+# The pytest-xdist group of every test that uses the examples' plans (tests/conftest.py).
+GROUP = "examples"
 
 
-def plan_examples(where: Path):
-    """A function ``name -> MCAP path`` that plans each example at most once into ``where``.
-    ``where`` may be shared by the processes of one test run (pytest-xdist workers): each
-    example is planned under a lock on ``NAME.lock`` there, and a plan already written (the
-    writer renames a complete file into place) is used as it is."""
+def once(where: Path, name: str, make) -> Path:
+    """``where / name``, made by ``make(path)`` unless it is there already. ``where`` may be
+    shared by the processes of one test run (pytest-xdist workers): the file is made under a
+    lock on ``name.lock`` there, and one already written (fastplan's writer renames a complete
+    file into place) is used as it is."""
     import fcntl
 
+    out = where / name
+    with open(where / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not out.exists():
+            make(out)
+    return out
+
+
+def _run_plan_keeping(request: Path, out: Path, rate_hz, iers):
+    """``app.run_plan`` (the plan as ``fastplan plan`` writes it), returning what its
+    ``planner.build_plan`` returned: (plan, resolved)."""
     from fastplan_cli.app import run_plan
+    from fastplan_cli.plan import planner
 
-    done: dict = {}
+    real, kept = planner.build_plan, []
 
-    def get(name: str) -> Path:
-        if name not in done:
+    def keep(*args, **kwargs):
+        kept.append(real(*args, **kwargs))
+        return kept[-1]
+
+    planner.build_plan = keep
+    try:
+        run_plan(request, out, None, rate_hz, iers)
+    finally:
+        planner.build_plan = real
+    (built,) = kept
+    return built
+
+
+class Examples:
+    """The bundled examples planned into ``where`` (see the module docstring): ``path(name)``
+    the MCAP file, ``built(name)`` the planner's (plan, resolved) of it."""
+
+    def __init__(self, where: Path):
+        self.where = where
+        self._paths: dict = {}
+        self._built: dict = {}
+
+    def path(self, name: str) -> Path:
+        if name not in self._paths:
             before = CHAIN_NEEDS.get(name)
             if before:
-                get(before)
-            out = where / f"{name}.mcap"
-            with open(where / f"{name}.lock", "w") as lock:
-                fcntl.flock(lock, fcntl.LOCK_EX)
-                if not out.exists():
-                    shutil.copy(REQUESTS / f"{name}.yaml", where / f"{name}.yaml")
-                    run_plan(where / f"{name}.yaml", out, None, 1, GOLDEN_IERS)
-            done[name] = out
-        return done[name]
+                self.path(before)
 
-    return get
+            def make(out):
+                shutil.copy(REQUESTS / f"{name}.yaml", self.where / f"{name}.yaml")
+                self._built[name] = _run_plan_keeping(self.where / f"{name}.yaml", out, 1,
+                                                      GOLDEN_IERS)
+
+            self._paths[name] = once(self.where, f"{name}.mcap", make)
+        return self._paths[name]
+
+    def built(self, name: str):
+        self.path(name)
+        if name not in self._built:
+            # Planned by another process of this run: plan it here too, as run_plan did.
+            from fastplan_cli.input.request import read_request
+            from fastplan_cli.plan import planner
+            self._built[name] = planner.build_plan(
+                read_request(self.where / f"{name}.yaml"),
+                planner.Options(rate_hz=1, iers=GOLDEN_IERS))
+        return self._built[name]
 
 
 def read_examples(plan):
-    """A function ``name -> PlanData`` (tests/planio.py) over ``plan`` (see plan_examples)."""
+    """A function ``name -> PlanData`` (tests/planio.py) over ``plan`` (``Examples.path``)."""
     from planio import read_plan
 
     done: dict = {}
@@ -86,11 +137,13 @@ observations:
 
 
 def plan_mixed(where: Path) -> Path:
-    """:data:`MIXED_REQUEST` planned into ``where`` (golden IERS excerpt)."""
+    """:data:`MIXED_REQUEST` planned into ``where`` (golden IERS excerpt), once per test run
+    if ``where`` is shared (:func:`once`)."""
     from fastplan_cli.app import run_plan
 
-    request = where / "mixed.yaml"
-    request.write_text(MIXED_REQUEST)
-    out = where / "mixed.mcap"
-    run_plan(request, out, None, None, GOLDEN_IERS)
-    return out
+    def make(out):
+        request = where / "mixed.yaml"
+        request.write_text(MIXED_REQUEST)
+        run_plan(request, out, None, None, GOLDEN_IERS)
+
+    return once(where, "mixed.mcap", make)

@@ -25,14 +25,16 @@ from astropy.time import Time  # noqa: E402
 from astropy.utils import iers as aiers  # noqa: E402
 
 
-def plan_of(name, rate_hz=1, text=None):
-    data = text.encode() if text else (REQ / f"{name}.yaml").read_bytes()
-    return build_plan(parse_request(data, str(REQ / f"{name}.yaml")), Options(rate_hz=rate_hz))
+def plan_of(name, text, rate_hz=1):
+    """The request ``text`` planned; the bundled examples' plans are tests/conftest.py's
+    ``example_build``."""
+    return build_plan(parse_request(text.encode(), str(REQ / f"{name}.yaml")),
+                      Options(rate_hz=rate_hz))
 
 
 @pytest.fixture(scope="module")
-def otf_ra():
-    return plan_of("otf-ra")
+def otf_ra(example_build):
+    return example_build("otf-ra")
 
 
 def observe_samples(plan, res, seg, n=40):
@@ -160,12 +162,12 @@ def test_multibeam_holds_the_position_angle(otf_ra):
         assert np.max(np.abs(sp.multibeam[0])) <= res.config.multibeam.range
 
 
-def test_position_angle_through_the_zenith():
+def test_position_angle_through_the_zenith(example_build):
     """A source that passes within arcseconds of the zenith: the feed frame turns smoothly, the
     multibeam holds the position angle within 0.01 deg with rates within limits."""
     from fastplan_cli.sky import astrometry as A
     t_transit = 1797177600 * NS   # 2026-12-13T16:00:00Z
-    _, res0 = plan_of("crab-track")
+    _, res0 = example_build("crab-track")
     ra, dec = A.observed_to_icrs(np.array([0.0]), np.array([1e-9]), np.array([t_transit]),
                                  res0.site, plan_eop(_), res0.atmosphere)
     ra = f"{math.degrees(float(np.ravel(ra)[0])):.7f} deg"
@@ -173,7 +175,7 @@ def test_position_angle_through_the_zenith():
     text = ("version: 1\nrate: 1 Hz\nobservations:\n  - name: zenith\n    mode: track\n"
             f"    target: {{ra: \"{ra}\", dec: \"{dec}\"}}\n"
             "    start: 2026-12-13T15:55:00Z\n    duration: 10 min\n    rotation: 23.4 deg\n")
-    plan, res = plan_of("zenith", text=text)
+    plan, res = plan_of("zenith", text)
     seg = next(s for s in plan.segments if s.kind == "observe")
     t = seg.start_ns + np.linspace(0, seg.end_ns - seg.start_ns - 1, 11).astype(np.int64)
     pa, sp = pa_on_sky(plan, res, seg, t)
@@ -187,8 +189,8 @@ def test_position_angle_through_the_zenith():
         assert np.max(np.abs(np.degrees(sp.multibeam[1][observing]))) < 0.005
 
 
-def test_dec_rows_and_raster():
-    plan, res = plan_of("otf-dec")
+def test_dec_rows_and_raster(example_build):
+    plan, res = example_build("otf-dec")
     obs = parse_request((REQ / "otf-dec.yaml").read_bytes(), "x").observations[0]
     rows = [s for s in plan.segments if s.kind == "observe"]
     for seg in rows:
@@ -203,8 +205,8 @@ def test_dec_rows_and_raster():
     assert kinds.count("transition") == 2
 
 
-def test_drift_crosses_at_mid_drift():
-    plan, res = plan_of("drift")
+def test_drift_crosses_at_mid_drift(example_build):
+    plan, res = example_build("drift")
     obs = parse_request((REQ / "drift.yaml").read_bytes(), "x").observations
     d1 = next(s for s in plan.segments if s.kind == "observe" and s.observation == "b0329-drift")
     mid = (d1.start_ns + d1.end_ns) // 2
@@ -223,8 +225,8 @@ def test_drift_crosses_at_mid_drift():
     np.testing.assert_allclose(p, [0, 0, -res.config.focal_surface_radius], atol=1e-9)
 
 
-def test_onoff_sequence_and_offset():
-    plan, res = plan_of("onoff")
+def test_onoff_sequence_and_offset(example_build):
+    plan, res = example_build("onoff")
     obs = parse_request((REQ / "onoff.yaml").read_bytes(), "x").observations[0]
     obs_segs = [s for s in plan.segments if s.kind == "observe"]
     assert [s.label for s in obs_segs] == ["on", "off", "on", "off"]
@@ -273,8 +275,8 @@ def test_onoff_offsets_are_tangent_plane_coordinates(dec_deg):
         0.55, abs=0.01)
 
 
-def test_basketweave_is_an_ra_map_then_a_dec_map():
-    plan, res = plan_of("basketweave")
+def test_basketweave_is_an_ra_map_then_a_dec_map(example_build):
+    plan, res = example_build("basketweave")
     obs_segs = [s for s in plan.segments if s.kind == "observe"]
     assert [(s.label, s.row) for s in obs_segs] == [("ra", 0), ("ra", 1), ("ra", 2),
                                                     ("dec", 0), ("dec", 1), ("dec", 2)]
@@ -307,7 +309,7 @@ def test_proper_motion_target_points_where_erfa_says():
             "    target: {ra: \"05h34m31.94s\", dec: \"+22d00m52.2s\", pm_ra_cosdec: 2000 mas/yr, "
             "pm_dec: -3000 mas/yr, parallax: 50 mas, epoch: 2016.0}\n"
             "    start: 2026-12-13T16:00:00Z\n    duration: 2 min\n")
-    plan, res = plan_of("pm", text=text)
+    plan, res = plan_of("pm", text)
     seg = next(s for s in plan.segments if s.kind == "observe")
     t = seg.start_ns + np.linspace(0, seg.end_ns - seg.start_ns - 1, 5).astype(np.int64)
     sp = setpoints(plan, res.config, t, res.rule)

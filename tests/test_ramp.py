@@ -7,10 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from fastplan_cli.input.request import read_request
+from examples import GOLDEN_IERS, REQUESTS
+from fastplan_cli.input.request import parse_request
 from fastplan_cli.plan import planner, stages
-
-ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("windows,slowed", [([(30.0, 80.0)], 50.0), ([(0.0, 40.0)], 40.0),
@@ -51,21 +50,22 @@ def test_a_stretch_too_short_to_speed_up_is_crossed_slowly():
     assert stages.slow_over(0.05, [(0.0, 0.05)], 0.4, 0.1, 0.015, 0.015) is None
 
 
-def _switch(monkeypatch, windowed: bool):
-    if not windowed:
-        monkeypatch.setattr(stages, "ramp_windows", lambda path, config: [])
-    plan, _ = planner.build_plan(read_request(ROOT / "configs/requests/drift.yaml"),
-                                 planner.Options(rate_hz=1))
-    monkeypatch.undo()
-    return next(s for s in plan.segments if s.kind == "switch_focal"), plan
+def _switch(plan):
+    return next(s for s in plan.segments if s.kind == "switch_focal")
 
 
-def test_drift_switch_slows_only_over_the_ramp(monkeypatch):
+def test_drift_switch_slows_only_over_the_ramp(monkeypatch, example_build):
     """drift's first focal switch crosses the ramp: slowed there only it meets the same
     budget in much less time than slowed all along (measured 352 s against 532 s), and
     outside the ramp it cruises faster than it does on it."""
-    seg, plan = _switch(monkeypatch, True)
-    uniform, _ = _switch(monkeypatch, False)
+    plan, _ = example_build("drift")
+    seg = _switch(plan)
+    # The same switch slowed all along: the example's first observation planned alone.
+    text = (REQUESTS / "drift.yaml").read_text()
+    first = parse_request(text[:text.index("  - name: zenith-drift")].encode(), "drift.yaml")
+    monkeypatch.setattr(stages, "ramp_windows", lambda path, config: [])
+    uniform = _switch(planner.build_plan(first, planner.Options(rate_hz=1, iers=GOLDEN_IERS))[0])
+    monkeypatch.undo()
     assert seg.duration_s < 0.8 * uniform.duration_s
     t = np.linspace(seg.start_ns, seg.end_ns, 4001).round().astype(np.int64)
     fs = seg.feed(t)

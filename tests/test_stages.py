@@ -37,9 +37,8 @@ HEAD = "version: 1\nrate: 1 Hz\n"
 
 
 @pytest.fixture(scope="module")
-def night():
-    plan, res = build_plan(parse_request(NIGHT.read_bytes(), str(NIGHT)), Options(rate_hz=1))
-    return plan, res
+def night(example_build):
+    return example_build(NIGHT.stem)
 
 
 def states(seg, t_ns):
@@ -241,12 +240,11 @@ def test_park_waits_for_its_start():
     np.testing.assert_allclose(end, res.config.park, atol=1e-9)
 
 
-def test_chained_nights(example_plan):
+def test_chained_nights(example_plan, example_data):
     """The second night starts, at rest, where the first ended."""
     from fastplan_cli.output.reader import read_end_state
-    from planio import read_plan
     p1, m1, v1, t1 = read_end_state(example_plan("night-2026-12-13"))
-    second = read_plan(example_plan("night-2026-12-14"))
+    second = example_data("night-2026-12-14")
     t0, first = second.topics["/feed"][0]
     pos = np.array([first["position"][k] for k in "xyz"])
     np.testing.assert_allclose(pos, p1, atol=1e-12)
