@@ -1,17 +1,27 @@
 """The budget-split search of row transitions (scans.plan_transition) starts near the split of
-an alike transition before it in the same map: fewer motion solves, the same durations."""
+an alike transition before it in the same map: fewer motion solves, the same durations. The
+maps' transitions are searched as recorded from the planner (tests/recorded/transitions.json,
+made by tests/record_problems.py), not planned again with the rest of the map."""
 
 from __future__ import annotations
 
+import functools
+import json
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from fastplan_cli.plan import planner
-from fastplan_cli.sky import scans
+from fastplan_cli.input.config import AxisLimits
 from fastplan_cli.input.request import read_request
+from fastplan_cli.plan import planner
+from fastplan_cli.plan.timeline import FeedState
+from fastplan_cli.sky import scans
+from record_problems import series_target
 
 ROOT = Path(__file__).resolve().parents[1]
+RECORDED = ROOT / "tests" / "recorded" / "transitions.json"
 
 SHAPE = ((0.0, 0.0205, -0.0028, -3.6e-7, -6e-9), (1.0347, 0.0033, -0.00046, 2.2e-6, 3.9e-8))
 
@@ -47,90 +57,69 @@ def test_not_alike(other):
     assert not scans.alike(SHAPE, None)
 
 
-def _request(name, tmp_path):
-    """The example, with eight rows (as in a night's maps) for a map, so that most
-    transitions have an alike one before them."""
-    text = (ROOT / "configs" / "requests" / f"{name}.yaml").read_text()
-    if name == "otf-ra":
-        text = text.replace("rows: 4", "rows: 8")
-    # For a rigid cabin: the warm start is a property of the split search, which shaping's
-    # own solves would dilute.
-    text = text.replace("version: 1\n", "version: 1\nvibration: off\n", 1)
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(text)
-    return path
+@functools.cache
+def _recorded() -> dict:
+    """The maps' row-transition problems as the planner posed them (tests/record_problems.py:
+    otf-ra with eight rows, basketweave and otf-dec, for a rigid cabin), in their order."""
+    return json.loads(RECORDED.read_text())
 
 
-def _transitions(path, monkeypatch, warm: bool):
-    """The transitions' durations and the synchronisation solves of their split searches
-    (not those of the stretch for the derived mechanisms, which the warm start leaves as
-    they are: about 90 of basketweave's, whose transitions the cabin limits)."""
-    from fastplan_cli.plan import observing
+def _problem(p: dict):
+    start = FeedState(*(np.array([p["start"][k]]) for k in "pvaj"))
+    return (start, series_target(p["target"]), AxisLimits(**p["limits"]), p["r"], p["what"],
+            p["guess_s"])
+
+
+def _search(name: str, monkeypatch, warm: bool):
+    """The map's transitions searched in order, each handed the ones the planner handed it
+    (``before``): their durations, end states and the synchronisation solves of the searches.
+    ``warm=False``: no problem is alike another, the search over the whole range each time."""
     calls = {"n": 0}
-    stretching = [False]
-    real, real_stretch = scans._sync_time, observing._stretch_transition
+    real = scans._sync_time
 
     def counted(*a):
-        calls["n"] += not stretching[0]
+        calls["n"] += 1
         return real(*a)
 
-    def stretch(*a, **k):
-        stretching[0] = True
-        try:
-            return real_stretch(*a, **k)
-        finally:
-            stretching[0] = False
-
     monkeypatch.setattr(scans, "_sync_time", counted)
-    monkeypatch.setattr(observing, "_stretch_transition", stretch)
     if not warm:
         monkeypatch.setattr(scans, "alike", lambda shape, before, rel=0.02, backwards=True: False)
-    plan, _ = planner.build_plan(read_request(path), planner.Options(rate_hz=1))
+    made, out = [], []
+    for p in _recorded()[name]:
+        start, target, lim, r, what, guess_s = _problem(p)
+        tr, T = scans.plan_transition(start, target, lim, r, what, guess_s,
+                                      [made[i] for i in p["before"]])
+        made.append(tr)
+        out.append((T, start, target(T), lim, r))
     monkeypatch.undo()
-    return [s.duration_s for s in plan.segments if s.kind == "transition"], calls["n"]
+    return out, calls["n"]
 
 
 @pytest.mark.parametrize("name", ["otf-ra", "basketweave"])
-def test_warm_start_solves_less_and_plans_as_short(name, monkeypatch, tmp_path):
-    path = _request(name, tmp_path)
-    warm, n_warm = _transitions(path, monkeypatch, warm=True)
-    cold, n_cold = _transitions(path, monkeypatch, warm=False)
+def test_warm_start_solves_less_and_plans_as_short(name, monkeypatch):
+    warm, n_warm = _search(name, monkeypatch, warm=True)
+    cold, n_cold = _search(name, monkeypatch, warm=False)
     assert len(warm) == len(cold) >= 4
     assert n_warm < 0.8 * n_cold
     # No transition more than 0.1 % longer than with the search over the whole range (some
     # are shorter: the duration has several minima over the split).
-    for w, c in zip(warm, cold):
+    for (w, *_), (c, *_) in zip(warm, cold):
         assert w <= c * 1.001 + 1e-3
 
 
 @pytest.mark.parametrize("name", ["otf-dec", "basketweave"])
-def test_no_split_much_better_than_the_one_found(name, monkeypatch, tmp_path):
+def test_no_split_much_better_than_the_one_found(name, monkeypatch):
     """At each transition's final end state, a scan of 48 splits over the whole range finds
     no duration more than 0.1 % shorter than the planned one. (The duration has several
     minima over the split: a golden section over the whole range, as planned before, gave
     otf-dec's transitions 23.1 s where 20.7 s is possible.)"""
-    import math
-
-    import numpy as np
-
-    from fastplan_cli.plan import observing
-
-    real = observing.plan_transition
-    found = []
-
-    def planned(start, target, lim, r, what, guess_s, before=()):
-        tr, T = real(start, target, lim, r, what, guess_s, before)
-        _, xa, xb, ya, yb = scans._axes(start, target(T), r)
-        scan = min(scans._sync_time(xa, xb, ya, yb, *scans._split_limits(lim, b, scans.SHRINK))
-                   for b in np.linspace(1e-3, math.pi / 2 - 1e-3, 48))
-        found.append((T, scan))
-        return tr, T
-
-    monkeypatch.setattr(observing, "plan_transition", planned)
-    planner.build_plan(read_request(_request(name, tmp_path)), planner.Options(rate_hz=1))
+    found, _ = _search(name, monkeypatch, warm=True)
     # (otf-dec's second transition takes the first's solution: test_repeated_changes_...)
     assert len(found) >= 1
-    for T, scan in found:
+    for T, start, end, lim, r in found:
+        _, xa, xb, ya, yb = scans._axes(start, end, r)
+        scan = min(scans._sync_time(xa, xb, ya, yb, *scans._split_limits(lim, b, scans.SHRINK))
+                   for b in np.linspace(1e-3, math.pi / 2 - 1e-3, 48))
         assert T <= scan * 1.001, (T, scan)
 
 
