@@ -76,13 +76,24 @@ def example_data(example_plan):
 EXAMPLE_FIXTURES = {"example_plan", "example_build", "example_data"}
 
 
+def _module_fixtures(item) -> bool:
+    """Whether ``item`` uses a module- or class-scoped fixture (a plan made for the module)."""
+    info = getattr(item, "_fixtureinfo", None)
+    defs = getattr(info, "name2fixturedefs", {}) if info is not None else {}
+    return any(d[-1].scope in ("module", "class") for d in defs.values() if d)
+
+
 def pytest_collection_modifyitems(config, items):
-    # One pytest-xdist group (--dist loadgroup) for the tests of the examples: the worker that
-    # plans an example keeps the planner's result (example_build) and reads the file back once
-    # (example_data). The scheduler hands out the largest groups first.
+    # pytest-xdist groups (--dist loadgroup), each run by one worker, so that what the tests
+    # share is made once: the tests of the bundled examples (the worker that plans an example
+    # keeps the planner's result, example_build, and reads the file back once, example_data),
+    # and per module the tests that share a module's fixture. The scheduler hands out the
+    # largest groups first, then the other tests one by one.
     for item in items:
         if EXAMPLE_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(_pytest.mark.xdist_group(GROUP))
+        elif _module_fixtures(item):
+            item.add_marker(_pytest.mark.xdist_group(item.nodeid.split("::")[0]))
 
 
 # --------------------------------------------------------------------------------------------

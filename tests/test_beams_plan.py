@@ -20,7 +20,9 @@ ARCSEC = ARCMIN / 60
 TRACK = 1.1404 * ARCMIN              # 0.19868 x 5.74 arcmin
 RA_C, DEC_C = 83.633083, 22.0145      # deg, the map centre (the Crab)
 
-HEAD = "version: 1\nrate: 1 Hz\nobservations:\n"
+# For a rigid cabin: where the beams fall is a matter of where the feed points, not of how
+# it gets there (shaping against the cabin's suspension costs each of these plans seconds).
+HEAD = "version: 1\nvibration: off\nrate: 1 Hz\nobservations:\n"
 
 
 def _map(name, start, direction, rotation):

@@ -31,9 +31,9 @@ def track(name="crab", ra="05h34m31.94s", dec="+22d00m52.2s", start="2026-12-13T
             f"    start: {start}\n    duration: {duration}\n")
 
 
-def request(tmp_path, *tracks, rate="1 Hz", config=None):
+def request(tmp_path, *tracks, rate="1 Hz", config=None, extra=""):
     path = tmp_path / "r.yaml"
-    path.write_text("version: 1\n" + (f"config: {config}\n" if config else "") +
+    path.write_text("version: 1\n" + (f"config: {config}\n" if config else "") + extra +
                     f"rate: {rate}\nobservations:\n" + "".join(tracks or (track(),)))
     return path
 
@@ -119,17 +119,21 @@ def test_beyond_the_zenith_angle_limit(tmp_path):
 
 
 def test_too_little_time_to_switch(tmp_path):
+    # For a rigid cabin: what the command line says and does is the same for a shaped switch
+    # (tests/test_stages.py, tests/test_vibration.py), whose search costs seconds more.
+    rigid = "vibration: off\n"
     out = tmp_path / "p.mcap"
     r = plan(request(tmp_path, track(),
-                     track("b0329", "03h32m59.37s", "+54d34m43.6s", "2026-12-13T16:52:05Z")),
-             out)
+                     track("b0329", "03h32m59.37s", "+54d34m43.6s", "2026-12-13T16:52:05Z"),
+                     extra=rigid), out)
     assert_infeasible(r, out)
     assert "observation 'b0329': the switch from 'crab' takes" in r.stderr
     assert "the earliest start that works is 2026-12-13T" in r.stderr
     # ... and it does work there.
     earliest = re.search(r"the earliest start that works is (\S+Z)", r.stderr).group(1)
     r = plan(request(tmp_path, track(),
-                     track("b0329", "03h32m59.37s", "+54d34m43.6s", earliest)), out, "-q")
+                     track("b0329", "03h32m59.37s", "+54d34m43.6s", earliest), extra=rigid),
+             out, "-q")
     assert r.exit_code == 0, r.output
 
 
