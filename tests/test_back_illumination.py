@@ -59,7 +59,9 @@ def test_radial_and_a_hand_computed_axis():
 def drifts(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("back")
     req = tmp / "r.yaml"
-    req.write_text("version: 1\nrate: 1 Hz\nobservations:\n" + "".join(
+    # For a rigid cabin: the feed's axis while observing does not depend on how the switches
+    # between the drifts are shaped (the ramp's own slowing: tests/test_ramp.py).
+    req.write_text("version: 1\nvibration: off\nrate: 1 Hz\nobservations:\n" + "".join(
         f"  - name: za{za:g}\n    mode: drift\n    position: {{az: {az} deg, za: {za} deg}}\n"
         f"    start: 2026-12-13T1{h}:00:00Z\n    duration: 1 min\n"
         for za, az, h in ((20, 30, 2), (30, 0, 3), (35, 120, 4), (40, 250, 5))))

@@ -328,7 +328,7 @@ def test_a_map_not_yet_risen_gets_the_window_of_the_whole_map(tmp_path):
     assert first == s0 and "09:09:18" < first < "09:20:00" and last > "15:00:00"
     h, mi, sec = (int(x) for x in first.split(":"))
     ok = f"2026-12-13T{h:02d}:{mi + 1:02d}:{sec:02d}Z"
-    plan, _ = plan_of(MAP.replace("START", ok), tmp_path, "ok.yaml")
+    plan, _ = plan_of(MAP.replace("START", ok), tmp_path, "ok.yaml", rigid=True)
     assert kinds(plan).count("observe") == 2
 
 

@@ -156,7 +156,9 @@ def test_mechanism_limited_switch_names_the_mechanism(tmp_path):
 def test_too_little_time_says_the_earliest_start(tmp_path):
     obs = (track("3c147", "05h42m36.1s", "+49d51m07s", "2026-12-13T15:20:00Z") +
            track("orion", "05h35m17.3s", "-05d23m28s", "2026-12-13T15:24:00Z"))
-    text = HEAD + "observations:\n" + obs
+    # For a rigid cabin: the shaped switch's advice is test_the_earliest_start_is_..., whose
+    # searches cost seconds each.
+    text = HEAD + "vibration: off\nobservations:\n" + obs
     with pytest.raises(InfeasibleError) as exc:
         build_plan(request(text), Options())
     msg = str(exc.value)
@@ -186,6 +188,7 @@ def test_the_earliest_start_is_the_earliest_whole_second(first, second):
 
     with pytest.raises(InfeasibleError) as exc:
         build_plan(request(text("2026-12-13T16:51:10Z")), Options())
+    assert str(exc.value).startswith("observation 'b': the switch from 'a' takes ")
     earliest = str(exc.value).rsplit("the earliest start that works is ", 1)[1]
     build_plan(request(text(earliest)), Options())
     with pytest.raises(InfeasibleError) as exc:
@@ -198,7 +201,8 @@ def test_too_little_time_exit_code(tmp_path):
     obs = (track("a", "05h34m31.94s", "+22d00m52.2s", "2026-12-13T16:00:00Z") +
            track("b", "05h35m17.3s", "-05d23m28s", "2026-12-13T16:02:30Z"))
     path = tmp_path / "r.yaml"
-    path.write_text(HEAD + "observations:\n" + obs)
+    # (for a rigid cabin: the exit code does not depend on what sets the switch's time)
+    path.write_text(HEAD + "vibration: off\nobservations:\n" + obs)
     from click.testing import CliRunner
 
     from fastplan_cli.cli import main
