@@ -26,7 +26,7 @@ except ImportError:  # astropy is a test extra; tests that need it import it the
 
 import pytest as _pytest
 
-from examples import GROUP, Examples, plan_mixed, read_examples
+from examples import GROUP, Examples, once, plan_mixed, read_examples
 
 
 @_pytest.fixture(scope="session")
@@ -65,6 +65,21 @@ def mixed_plan(shared_dir):
     """The MCAP path of tests/examples.py's MIXED_REQUEST (on/off, park, two-row map at 1 Hz),
     planned once per test run; treat it as read-only."""
     return plan_mixed(shared_dir)
+
+
+@_pytest.fixture(scope="session")
+def short_plan(shared_dir):
+    """The MCAP path of tests/test_cli.py's ``short_track()`` (a 2-minute track of the Crab at
+    1 Hz) as ``fastplan plan`` writes it, planned once per test run; treat it as read-only."""
+    from fastplan_cli.app import run_plan
+    from test_cli import short_track
+
+    def make(out):
+        where = shared_dir / "short"
+        where.mkdir(exist_ok=True)
+        run_plan(short_track(where), out, None, None, None)
+
+    return once(shared_dir, "short-track.mcap", make)
 
 
 @_pytest.fixture(scope="session")

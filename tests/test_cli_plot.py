@@ -8,7 +8,6 @@ import pytest
 from click.testing import CliRunner
 
 from fastplan_cli.cli import main
-from test_cli import short_track
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -17,12 +16,9 @@ def invoke(*args):
     return CliRunner().invoke(main, [str(a) for a in args])
 
 
-@pytest.fixture(scope="module")
-def plan(tmp_path_factory):
-    d = tmp_path_factory.mktemp("plot")
-    out = d / "p.mcap"
-    assert invoke("plan", short_track(d), "-o", out, "-q").exit_code == 0
-    return out
+@pytest.fixture
+def plan(short_plan):
+    return short_plan
 
 
 @pytest.mark.parametrize("what", ["all", "cables"])

@@ -4,18 +4,13 @@ a min/max envelope that keeps every peak when it bins."""
 import numpy as np
 import pytest
 
-from fastplan_cli.app import run_plan
 from fastplan_cli.output.reader import PlanStream, read_plan
 from fastplan_cli.report import plot
-from test_cli import short_track
 
 
-@pytest.fixture(scope="module")
-def plan(tmp_path_factory):
-    d = tmp_path_factory.mktemp("envelope")
-    out = d / "p.mcap"
-    run_plan(short_track(d), out, None, None, None)
-    return out
+@pytest.fixture
+def plan(short_plan):
+    return short_plan
 
 
 def _streamed(path, batch, bins=plot.BINS):

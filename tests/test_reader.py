@@ -26,12 +26,9 @@ def invoke(*args):
     return CliRunner().invoke(main, [str(a) for a in args])
 
 
-@pytest.fixture(scope="module")
-def plan(tmp_path_factory):
-    d = tmp_path_factory.mktemp("reader")
-    out = d / "p.mcap"
-    run_plan(short_track(d), out, None, None, None)
-    return out
+@pytest.fixture
+def plan(short_plan):
+    return short_plan
 
 
 def _stream_summary(path, batch=reader.BATCH_MESSAGES):
