@@ -37,9 +37,8 @@ HEAD = "version: 1\nrate: 1 Hz\n"
 
 
 @pytest.fixture(scope="module")
-def night():
-    plan, res = build_plan(parse_request(NIGHT.read_bytes(), str(NIGHT)), Options(rate_hz=1))
-    return plan, res
+def night(example_build):
+    return example_build(NIGHT.stem)
 
 
 def states(seg, t_ns):
@@ -157,7 +156,9 @@ def test_mechanism_limited_switch_names_the_mechanism(tmp_path):
 def test_too_little_time_says_the_earliest_start(tmp_path):
     obs = (track("3c147", "05h42m36.1s", "+49d51m07s", "2026-12-13T15:20:00Z") +
            track("orion", "05h35m17.3s", "-05d23m28s", "2026-12-13T15:24:00Z"))
-    text = HEAD + "observations:\n" + obs
+    # For a rigid cabin: the shaped switch's advice is test_the_earliest_start_is_..., whose
+    # searches cost seconds each.
+    text = HEAD + "vibration: off\nobservations:\n" + obs
     with pytest.raises(InfeasibleError) as exc:
         build_plan(request(text), Options())
     msg = str(exc.value)
@@ -187,6 +188,7 @@ def test_the_earliest_start_is_the_earliest_whole_second(first, second):
 
     with pytest.raises(InfeasibleError) as exc:
         build_plan(request(text("2026-12-13T16:51:10Z")), Options())
+    assert str(exc.value).startswith("observation 'b': the switch from 'a' takes ")
     earliest = str(exc.value).rsplit("the earliest start that works is ", 1)[1]
     build_plan(request(text(earliest)), Options())
     with pytest.raises(InfeasibleError) as exc:
@@ -199,7 +201,8 @@ def test_too_little_time_exit_code(tmp_path):
     obs = (track("a", "05h34m31.94s", "+22d00m52.2s", "2026-12-13T16:00:00Z") +
            track("b", "05h35m17.3s", "-05d23m28s", "2026-12-13T16:02:30Z"))
     path = tmp_path / "r.yaml"
-    path.write_text(HEAD + "observations:\n" + obs)
+    # (for a rigid cabin: the exit code does not depend on what sets the switch's time)
+    path.write_text(HEAD + "vibration: off\nobservations:\n" + obs)
     from click.testing import CliRunner
 
     from fastplan_cli.cli import main
@@ -241,12 +244,11 @@ def test_park_waits_for_its_start():
     np.testing.assert_allclose(end, res.config.park, atol=1e-9)
 
 
-def test_chained_nights(example_plan):
+def test_chained_nights(example_plan, example_data):
     """The second night starts, at rest, where the first ended."""
     from fastplan_cli.output.reader import read_end_state
-    from planio import read_plan
     p1, m1, v1, t1 = read_end_state(example_plan("night-2026-12-13"))
-    second = read_plan(example_plan("night-2026-12-14"))
+    second = example_data("night-2026-12-14")
     t0, first = second.topics["/feed"][0]
     pos = np.array([first["position"][k] for k in "xyz"])
     np.testing.assert_allclose(pos, p1, atol=1e-12)
