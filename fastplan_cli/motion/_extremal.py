@@ -178,7 +178,14 @@ def _family_small(c: Problem, theta, sg, br):
     """:func:`family` for a few pushes, one :func:`family_row` each."""
     n = theta.size
     sgs, brs = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).tolist() for x in (sg, br))
-    rows = [family_row(c, th, sgn, b) for th, sgn, b in zip(theta.tolist(), sgs, brs)]
+    return family_arrays([family_row(c, th, sgn, b)
+                          for th, sgn, b in zip(theta.tolist(), sgs, brs)])
+
+
+def family_arrays(rows: list):
+    """:func:`family`'s arrays ``(T, P, valid, durations (n, 5), jerks (n, 5))`` of ``n``
+    :func:`family_row` results."""
+    n = len(rows)
     T, P, valid, D, Jk = zip(*rows) if rows else ((),) * 5
     return (np.array(T), np.array(P), np.array(valid, dtype=bool), np.array(D).reshape(n, 5),
             np.array(Jk).reshape(n, 5))

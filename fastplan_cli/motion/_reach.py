@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fastplan_cli._arrays import unique
-from fastplan_cli.motion._extremal import (Arc, Problem, arc, breakpoints, family, family_row,
-                                           family_row_valid, theta_max)
+from fastplan_cli.motion._extremal import (Arc, Problem, arc, breakpoints, family, family_arrays,
+                                           family_row, family_row_valid, theta_max)
 from fastplan_cli.motion._kernel import bisect_row, integrate_row, velocity_change
 
 _GRID = 40
@@ -135,14 +135,20 @@ def _with_domain_edges(c: Problem, theta, sg, br, T, P, valid):
             np.insert(valid, at, True))
 
 
-def _solve(c: Problem, which: int, level, lo, hi, sg, br, ftol) -> np.ndarray:
-    """Pushes (s), one in each bracket [lo[i], hi[i]] of the family (sg[i], br[i]), at which
-    the family's T (``which`` 0) or P (1) equals ``level[i]`` to ``ftol[i]``."""
-    def root(lv, a, b, s, r, tol):
-        return bisect_row(lambda th: family_row(c, th, s, r)[which] - lv, a, b, ftol=tol)
+def _solve(c: Problem, which: int, level, lo, hi, sg, br, ftol):
+    """The family (sg[i], br[i]) where its T (``which`` 0) or P (1) equals ``level[i]`` to
+    ``ftol[i]``, one push in each bracket [lo[i], hi[i]]: :func:`family`'s arrays there, from
+    the evaluations the root finder made."""
+    rows = []
+    for lv, a, b, s, r, tol in zip(*(np.asarray(y, dtype=float).tolist()
+                                     for y in (level, lo, hi, sg, br, ftol))):
+        seen: dict[float, tuple] = {}
 
-    return np.array([root(*x) for x in zip(*(np.asarray(y, dtype=float).tolist()
-                                               for y in (level, lo, hi, sg, br, ftol)))])
+        def f(th, s=s, r=r, lv=lv, seen=seen):
+            row = seen[th] = family_row(c, th, s, r)
+            return row[which] - lv
+        rows.append(seen[bisect_row(f, a, b, ftol=tol)])   # the root is a point it evaluated
+    return family_arrays(rows)
 
 
 def _crossings(values: np.ndarray, level: np.ndarray, seg_ok: np.ndarray):
@@ -168,8 +174,7 @@ def bounds_at(cv: Curves, Ts):
     sg = cv.sg[k_seg]
     br = cv.br[k_seg]
     target = Ts[k_t]
-    theta = _solve(c, 0, target, lo, hi, sg, br, 4e-16 * (1.0 + target))
-    T_r, P_r, valid_r, d_r, j_r = family(c, theta, sg, br)
+    T_r, P_r, valid_r, d_r, j_r = _solve(c, 0, target, lo, hi, sg, br, 4e-16 * (1.0 + target))
     U = np.full(n, -np.inf)
     L = np.full(n, np.inf)
     upper: list[Extremal | None] = [None] * n
@@ -214,9 +219,9 @@ def level_crossings(cv: Curves, dp: float):
     if k_seg.size:
         sg = cv.sg[k_seg]
         br = cv.br[k_seg]
-        theta = _solve(c, 1, np.full(k_seg.size, dp), cv.theta[k_seg], cv.theta[k_seg + 1],
-                       sg, br, np.full(k_seg.size, 1e-14 * abs(dp) + 1e-18))
-        T_r, P_r, valid_r, d_r, j_r = family(c, theta, sg, br)
+        T_r, P_r, valid_r, d_r, j_r = _solve(c, 1, np.full(k_seg.size, dp), cv.theta[k_seg],
+                                             cv.theta[k_seg + 1], sg, br,
+                                             np.full(k_seg.size, 1e-14 * abs(dp) + 1e-18))
         for m in np.nonzero(valid_r)[0]:
             out.append((float(T_r[m]), Extremal(float(P_r[m]), d_r[m], j_r[m])))
     for a in cv.arcs:
