@@ -60,11 +60,13 @@ def drifts(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("back")
     req = tmp / "r.yaml"
     # For a rigid cabin: the feed's axis while observing does not depend on how the switches
-    # between the drifts are shaped (the ramp's own slowing: tests/test_ramp.py).
+    # between the drifts are shaped (the ramp's own slowing: tests/test_ramp.py). Drifts at a
+    # fixed (az, za) look the same at any hour: a quarter of an hour apart (the longest switch
+    # takes 8 min), not an hour (11 000 samples to write and read back instead of 3000).
     req.write_text("version: 1\nvibration: off\nrate: 1 Hz\nobservations:\n" + "".join(
         f"  - name: za{za:g}\n    mode: drift\n    position: {{az: {az} deg, za: {za} deg}}\n"
-        f"    start: 2026-12-13T1{h}:00:00Z\n    duration: 1 min\n"
-        for za, az, h in ((20, 30, 2), (30, 0, 3), (35, 120, 4), (40, 250, 5))))
+        f"    start: 2026-12-13T12:{m}:00Z\n    duration: 1 min\n"
+        for za, az, m in ((20, 30, "00"), (30, 0, "15"), (35, 120, "30"), (40, 250, "45"))))
     run_plan(req, tmp / "r.mcap", None, None, None)
     return tmp / "r.mcap"
 

@@ -32,12 +32,14 @@ def _map(name, start, direction, rotation):
             f"spacing: 21.66 arcmin}}\n    rotation: {rotation}\n")
 
 
+# (a few minutes apart: the maps take a minute, the switches two; not the 20 min of holds
+# that tripled the samples to write and read back)
 FAST = HEAD + _map("ra-map", "2026-12-13T16:00:00Z", "ra", "23.4 deg") + \
-    _map("dec-map", "2026-12-13T16:20:00Z", "dec", "53.4 deg") + \
+    _map("dec-map", "2026-12-13T16:06:00Z", "dec", "53.4 deg") + \
     ("  - name: drift-auto\n    mode: drift\n    position: {az: 180 deg, za: 10 deg}\n"
-     "    start: 2026-12-13T16:40:00Z\n    duration: 1 min\n    rotation: auto\n")
+     "    start: 2026-12-13T16:12:00Z\n    duration: 1 min\n    rotation: auto\n")
 ZERO = HEAD + _map("ra-map", "2026-12-13T16:00:00Z", "ra", "0 deg") + \
-    _map("auto-map", "2026-12-13T16:20:00Z", "dec", "auto")
+    _map("auto-map", "2026-12-13T16:06:00Z", "dec", "auto")
 
 
 def _plan(tmp, name, text):
