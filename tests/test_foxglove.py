@@ -278,12 +278,8 @@ def test_a_rim_wider_than_the_sphere_is_refused(tmp_path):
     assert foxglove.Drawing.of(load_config(str(path))).aperture is None
 
 
-def test_feed_path_follows_each_segment(cfg):
-    from fastplan_cli.input.request import read_request
-    from fastplan_cli.plan import planner
-    from pathlib import Path
-    req = Path(__file__).resolve().parents[1] / "configs" / "requests" / "onoff.yaml"
-    plan, _ = planner.build_plan(read_request(req), planner.Options(rate_hz=1))
+def test_feed_path_follows_each_segment(cfg, example_build):
+    plan, _ = example_build("onoff")
     ents = scene_entities(foxglove.encode_feed_path(plan.start_ns, plan.segments))
     lines = ents["feed_path"]["lines"]
     assert len(lines) == len(plan.segments)

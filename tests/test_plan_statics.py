@@ -109,16 +109,19 @@ def test_tf_composes_to_the_feed(plan):
     assert "/scene" in plan.topics and plan.schemas["/scene"][0] == "foxglove.SceneUpdate"
 
 
-def test_optimal_rule_keeps_the_slackest_rope_tighter(tmp_path):
+def test_optimal_rule_keeps_the_slackest_rope_tighter(plan, tmp_path):
     text = (ROOT / "configs" / "fast.yaml").read_text()
     assert "  rule: optimal\n" in text            # the default
     cfg = tmp_path / "fraction.yaml"
     cfg.write_text(text.replace("  rule: optimal\n", "  rule: fraction\n"))
     mins = {}
-    for name, line in (("optimal", ""), ("fraction", f"config: {cfg}\n")):
-        out = tmp_path / f"{name}.mcap"
-        run_plan(request(tmp_path, line), out, None, None, None)
-        d = read_plan(out)
+    for name, line in (("optimal", None), ("fraction", f"config: {cfg}\n")):
+        if line is None:
+            d = plan            # the module's plan: the same request, the default config
+        else:
+            out = tmp_path / f"{name}.mcap"
+            run_plan(request(tmp_path, line), out, None, None, None)
+            d = read_plan(out)
         mins[name] = d.arr("/cable_robot", "cable_tensions").min()
         att = json.loads(d.attachments["config.json"].data)
         assert att["pose_distribution"]["rule"] == name
