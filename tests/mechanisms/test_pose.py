@@ -25,17 +25,18 @@ def cfg():
 @pytest.fixture(scope="module")
 def model(cfg):
     rope = statics.Rope(cfg.cable_linear_density, cfg.cable_ea)
-    return pose.TensionModel(cfg.geometry, cfg.masses, rope,
-                             cfg.tension_min, cfg.tension_max)
+    return pose.TensionModel(cfg.geometry, cfg.masses, rope, cfg.tension_min,
+                             cfg.tension_max, width=cfg.soft_min_width, g=cfg.gravity)
 
 
 @pytest.fixture(scope="module")
-def rule(cfg, model):
-    """The default build (a few seconds), shared by the module."""
-    return pose.build_optimal_rule(cfg.geometry, cfg.masses, model.rope,
-                                   cfg.tension_min, cfg.tension_max,
-                                   radius=cfg.focal_surface_radius, max_za=cfg.max_zenith_angle,
-                                   max_tilt=cfg.cabin.range)
+def rule(cfg):
+    """The default config's rule, the one plans use: built once per test run (the run's rule
+    cache, tests/conftest.py) by ``config.build_optimal``, that is ``build_optimal_rule`` with
+    the config's geometry, masses, ropes, working range, soft-min width, gravity, focal cap and
+    tilt range (tests/test_rule_cache.py: the cached rule is the built one bit for bit)."""
+    from fastplan_cli.input.config import pose_rule
+    return pose_rule(cfg)
 
 
 def cap_points(cfg, n=23, shift=0.37):
