@@ -95,10 +95,25 @@ def _search(name: str, monkeypatch, warm: bool):
     return out, calls["n"]
 
 
+@pytest.fixture(scope="module")
+def searched():
+    """``searched(name, warm)``: :func:`_search` of a map's recorded problems, once per module
+    (basketweave's warm search serves both tests below)."""
+    done: dict = {}
+
+    def get(name: str, warm: bool = True):
+        if (name, warm) not in done:
+            with pytest.MonkeyPatch.context() as mp:
+                done[name, warm] = _search(name, mp, warm)
+        return done[name, warm]
+
+    return get
+
+
 @pytest.mark.parametrize("name", ["otf-ra", "basketweave"])
-def test_warm_start_solves_less_and_plans_as_short(name, monkeypatch):
-    warm, n_warm = _search(name, monkeypatch, warm=True)
-    cold, n_cold = _search(name, monkeypatch, warm=False)
+def test_warm_start_solves_less_and_plans_as_short(name, searched):
+    warm, n_warm = searched(name, warm=True)
+    cold, n_cold = searched(name, warm=False)
     assert len(warm) == len(cold) >= 4
     assert n_warm < 0.8 * n_cold
     # No transition more than 0.1 % longer than with the search over the whole range (some
@@ -108,12 +123,12 @@ def test_warm_start_solves_less_and_plans_as_short(name, monkeypatch):
 
 
 @pytest.mark.parametrize("name", ["otf-dec", "basketweave"])
-def test_no_split_much_better_than_the_one_found(name, monkeypatch):
+def test_no_split_much_better_than_the_one_found(name, searched):
     """At each transition's final end state, a scan of 48 splits over the whole range finds
     no duration more than 0.1 % shorter than the planned one. (The duration has several
     minima over the split: a golden section over the whole range, as planned before, gave
     otf-dec's transitions 23.1 s where 20.7 s is possible.)"""
-    found, _ = _search(name, monkeypatch, warm=True)
+    found, _ = searched(name)
     # (otf-dec's second transition takes the first's solution: test_repeated_changes_...)
     assert len(found) >= 1
     for T, start, end, lim, r in found:
