@@ -20,14 +20,14 @@ from fastplan_cli.output import foxglove
 from planio import read_plan
 
 ROOT = Path(__file__).resolve().parents[1]
-REQUEST = ("version: 1\nrate: 10 Hz\n{config}observations:\n  - name: src\n    mode: track\n"
+REQUEST = ("version: 1\nrate: {rate}\n{config}observations:\n  - name: src\n    mode: track\n"
            "    target: {{ra: \"05h42m36.1s\", dec: \"+49d51m07s\"}}\n"
            "    start: 2026-12-13T15:00:00Z\n    duration: 2 min\n")
 
 
-def plan_request(tmp_path, config_line="", scene=True):
+def plan_request(tmp_path, config_line="", scene=True, rate="10 Hz"):
     req = tmp_path / "r.yaml"
-    req.write_text(REQUEST.format(config=config_line))
+    req.write_text(REQUEST.format(config=config_line, rate=rate))
     out = tmp_path / "r.mcap"
     run_plan(req, out, None, None, None, scene=scene)
     return out
@@ -206,7 +206,8 @@ def test_warnings_are_logged_at_their_instant(tmp_path):
     cfg = tmp_path / "warn.yaml"
     cfg.write_text(text.replace("tension_check: error", "tension_check: warn")
                    .replace("tension_min: 120 kN", "tension_min: 140 kN"))
-    plan = read_plan(plan_request(tmp_path, f"config: {cfg}\n", scene=False))
+    # (at 1 Hz: the instant of the first low tension is a sample at any rate)
+    plan = read_plan(plan_request(tmp_path, f"config: {cfg}\n", scene=False, rate="1 Hz"))
     warned = plan.metadata["fastplan"]["warnings"].split("\n")
     logged = [(t, m) for t, m in plan.topics["/log"] if m["level"] == foxglove.WARNING]
     assert [m["message"] for _, m in logged] == warned
