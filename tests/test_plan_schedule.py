@@ -166,7 +166,9 @@ def test_tracks_with_a_gap_or_another_rotation_still_stop(tmp_path):
     assert "termination" in kinds(gap, "b0329-a") and "start" in kinds(gap, "b0329-b")
     turned = SPLIT.replace("duration: 2 min}\n-", "duration: 2 min, rotation: 0 deg}\n-", 1)
     with pytest.raises(InfeasibleError):
-        plan_of(turned, tmp_path)       # no time to stop, switch and start again
+        # no time to stop, switch and start again (for a rigid cabin: shaped, the advice's
+        # search would cost seconds more, tests/test_stages.py)
+        plan_of(turned, tmp_path, rigid=True)
 
 
 def test_a_split_track_out_of_reach_names_its_part(tmp_path):
