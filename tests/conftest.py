@@ -42,6 +42,7 @@ def shared_dir(tmp_path_factory, worker_id):
 
 @_pytest.fixture(scope="session")
 def examples(shared_dir):
+    """The bundled examples planned into the run's shared directory (tests/examples.py)."""
     return Examples(shared_dir)
 
 
