@@ -1,4 +1,5 @@
-"""Byte-identical plans across repeated runs and across PYTHONHASHSEED, TZ and locale."""
+"""Byte-identical plans across repeated runs and across PYTHONHASHSEED, TZ, locale and the
+number of threads BLAS runs on (a machine's core count)."""
 
 from __future__ import annotations
 
@@ -33,17 +34,20 @@ def _locales() -> list[str]:
 
 
 ENVIRONMENTS = [
-    {"PYTHONHASHSEED": "0", "TZ": "UTC", "LC_ALL": "C"},
-    {"PYTHONHASHSEED": "1", "TZ": "Asia/Shanghai", "LC_ALL": _locales()[-1]},
+    {"PYTHONHASHSEED": "0", "TZ": "UTC", "LC_ALL": "C", "OPENBLAS_NUM_THREADS": "1"},
+    {"PYTHONHASHSEED": "1", "TZ": "Asia/Shanghai", "LC_ALL": _locales()[-1],
+     "OPENBLAS_NUM_THREADS": "2"},
     {"PYTHONHASHSEED": "4242", "TZ": "America/New_York", "LC_ALL": _locales()[-1],
-     "LANG": "tr_TR.UTF-8"},
+     "LANG": "tr_TR.UTF-8", "OPENBLAS_NUM_THREADS": "4"},
     {"PYTHONHASHSEED": "random", "TZ": "Pacific/Kiritimati", "LC_ALL": "C"},
 ]
 
 
 def _plan(req, out, env_extra, cwd):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONHASHSEED", "TZ", "LC_ALL",
-                                                             "LANG", "LC_NUMERIC")}
+                                                             "LANG", "LC_NUMERIC",
+                                                             "OPENBLAS_NUM_THREADS",
+                                                             "OMP_NUM_THREADS")}
     env.update(env_extra)
     r = subprocess.run([sys.executable, "-m", "fastplan_cli", "plan", str(req), "-o", str(out),
                         "-q"], env=env, cwd=cwd, capture_output=True, text=True)

@@ -217,7 +217,10 @@ def contribution(tr: Trace, model: Model) -> np.ndarray:
     w = np.zeros((lam.shape[0], tr.t.size), dtype=complex)
     w[:, :-1] = after * c0
     w[:, 1:] += after * c1
-    return w.real @ tr.a + 1j * (w.imag @ tr.a)
+    # einsum's own loop, not BLAS: a BLAS product's summation order depends on how many
+    # threads it runs on, and a plan must not depend on the machine's core count.
+    return (np.einsum("fn,nc->fc", w.real, tr.a)
+            + 1j * np.einsum("fn,nc->fc", w.imag, tr.a))
 
 
 MAX_DECAY = 300.0          # largest zeta w t within one block of :func:`along` (e^-300)
