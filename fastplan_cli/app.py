@@ -5,6 +5,7 @@ an exception. ``cli.py`` parses arguments and prints; everything it runs is here
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 from .errors import FastplanError, InfeasibleError, RequestError, Terminated, UsageError
@@ -57,19 +58,30 @@ def check_limits(sp, config, warnings=None):
     enforce(sp, config, warnings if warnings is not None else [])
 
 
-def output_check(plan, config, warnings: list):
+class OutputCheck:
     """The check of each chunk of setpoints, in time order: the earliest limit exceeded
     raises InfeasibleError, warn-only ones (config ``tension_check: warn``) are collected in
     ``warnings``; continuity is checked between consecutive samples, across chunks too (the
-    last sample of each chunk is kept for the next). Returns the plan's own warnings and
-    those, for the metadata."""
-    from .plan.checks import Continuity, enforce
-    state = [Continuity(tuple(s.limits for s in plan.segments))]
+    last sample of each chunk is kept for the next). A call returns the plan's own warnings
+    and those, for the metadata. A value that pickles, so that the chunk process may be
+    spawned rather than forked (``mcap_io.write_plan``)."""
 
-    def check(sp):
-        state[0] = enforce(sp, config, warnings, state[0])
-        return [*plan.warnings, *warnings]
-    return check
+    def __init__(self, plan, config, warnings: list):
+        from .plan.checks import Continuity
+        self.plan_warnings = tuple(plan.warnings)
+        self.config = config
+        self.warnings = warnings
+        self.continuity = Continuity(tuple(s.limits for s in plan.segments))
+
+    def __call__(self, sp) -> list:
+        from .plan import checks
+        self.continuity = checks.enforce(sp, self.config, self.warnings, self.continuity)
+        return [*self.plan_warnings, *self.warnings]
+
+
+def output_check(plan, config, warnings: list) -> OutputCheck:
+    """:class:`OutputCheck` of ``plan``'s setpoints against ``config``."""
+    return OutputCheck(plan, config, warnings)
 
 
 def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float | None,
@@ -92,14 +104,17 @@ def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float |
     extra = {"pose_rule": rule.to_dict()} if hasattr(rule, "to_dict") else None
     attachments = [Attachment("request.yaml", "application/yaml", request.raw),
                    Attachment("config.json", "application/json", res.config.json_bytes(extra))]
-    warnings: list[str] = []
-    write_plan(out, plan, planner.chunks(plan, res.config, rule), plan.metadata,
-               attachments, output_check(plan, res.config, warnings), geometry=res.config.geometry, scene=scene,
-               drawing=Drawing.of(res.config), beams=planner.beam_sky(plan, res),
-               progress=progress, pipeline=pipeline)
+    # The chunks as a picklable call, their size fixed here: a spawned chunk process
+    # computes them from these values alone.
+    chunks = functools.partial(planner.chunks, plan, res.config, rule, planner.CHUNK_SAMPLES)
+    warnings = write_plan(out, plan, chunks, plan.metadata, attachments,
+                          output_check(plan, res.config, []), geometry=res.config.geometry,
+                          scene=scene, drawing=Drawing.of(res.config),
+                          beams=planner.beam_sky(plan, res), progress=progress,
+                          pipeline=pipeline)
     first, n = plan.grid()
     return {"samples": n, "start_ns": plan.start_ns, "end_ns": plan.end_ns,
-            "warnings": [*plan.warnings, *warnings]}
+            "warnings": warnings}
 
 
 def run_validate(request_path: Path, config: str | None, rate_hz: float | None,

@@ -1,7 +1,9 @@
-"""Long plans compute their chunks in a forked process while the parent writes
-(mcap_io._in_child). These tests force that path on short plans (threshold 0) and check that it
-writes the same bytes, carries warnings, errors and their attributes back, leaves no output or
-temporary file behind on failure, and never leaves the chunk process running."""
+"""Long plans compute their chunks in a second process while the parent writes
+(mcap_io._in_child: forked on Linux, spawned elsewhere). These tests force that path on short
+plans (threshold 0) and check that it writes the same bytes (forked and spawned), carries
+warnings, errors and their attributes back, leaves no output or temporary file behind on
+failure, and never leaves the chunk process running. The tests that replace a function of the
+planner in this process need the child to be forked (a spawned child imports its own)."""
 
 from __future__ import annotations
 
@@ -20,8 +22,9 @@ from fastplan_cli.input.request import parse_request
 
 from planio import read_plan
 
-pytestmark = pytest.mark.skipif(not mcap_io._pipeline_available(),
-                                reason="the chunk process needs Linux and fork")
+forked = pytest.mark.skipif(mcap_io.START_METHOD != "fork",
+                            reason="replaces a function in this process, which a spawned "
+                                   "child does not see")
 
 REQUEST = b"""version: 1
 config: fast
@@ -48,8 +51,10 @@ def small_chunks(monkeypatch):
     monkeypatch.setattr(planner, "CHUNK_SAMPLES", 97)
 
 
-def _plan(request_file, out, monkeypatch, pipeline: bool):
+def _plan(request_file, out, monkeypatch, pipeline: bool, start_method: str | None = None):
     monkeypatch.setattr(mcap_io, "PIPELINE_MIN_SAMPLES", 0)
+    if start_method is not None:
+        monkeypatch.setattr(mcap_io, "START_METHOD", start_method)
     return app.run_plan(request_file, out, None, None, None, pipeline=pipeline)
 
 
@@ -60,15 +65,61 @@ def _no_children():
     return not mp.active_children()
 
 
-def test_same_bytes_in_one_process_and_two(request_file, tmp_path, monkeypatch, small_chunks):
+@pytest.mark.parametrize("start_method", [
+    pytest.param("fork", marks=pytest.mark.skipif("fork" not in mp.get_all_start_methods(),
+                                                  reason="no fork here")),
+    "spawn"])
+def test_same_bytes_in_one_process_and_two(request_file, tmp_path, monkeypatch, small_chunks,
+                                           start_method):
     one, two = tmp_path / "one.mcap", tmp_path / "two.mcap"
     a = _plan(request_file, one, monkeypatch, pipeline=False)
-    b = _plan(request_file, two, monkeypatch, pipeline=True)
+    b = _plan(request_file, two, monkeypatch, pipeline=True, start_method=start_method)
     assert a == b and a["samples"] > 5 * planner.CHUNK_SAMPLES
     assert one.read_bytes() == two.read_bytes()
     assert _no_children()
 
 
+def test_what_the_chunk_process_computes_pickles(request_file):
+    """A spawned chunk process gets the plan, its chunks and its check pickled: the values
+    after a round trip write the same items."""
+    import functools
+
+    from fastplan_cli.input.request import read_request
+    plan, res = planner.build_plan(read_request(request_file), planner.Options())
+    job = mcap_io.Prepared(plan, functools.partial(planner.chunks, plan, res.config, res.rule,
+                                                   97),
+                           app.output_check(plan, res.config, []), res.config.geometry, False,
+                           plan.metadata)
+    back = pickle.loads(pickle.dumps(job))
+    for x, y in zip(job, back, strict=True):
+        assert (x[0] == y[0]).all() and x[1:] == y[1:]
+
+
+class Strict(app.OutputCheck):
+    """An output check that fails on the first chunk (module level: a spawned child imports
+    it)."""
+
+    def __call__(self, sp):
+        raise InfeasibleError("cable 4 tension 1300 kN over the 1200 kN limit",
+                              observation="crab", mechanism="cable 4", quantity="tension",
+                              value=1.3e6, limit=1.2e6)
+
+
+def test_a_limit_failing_in_a_spawned_chunk_process(request_file, tmp_path, monkeypatch,
+                                                    small_chunks):
+    """The check carried to a spawned child raises there, and the error arrives here with
+    its fields; nothing is left behind."""
+    monkeypatch.setattr(app, "output_check", Strict)
+    out = tmp_path / "fail.mcap"
+    with pytest.raises(InfeasibleError) as info:
+        _plan(request_file, out, monkeypatch, pipeline=True, start_method="spawn")
+    assert info.value.mechanism == "cable 4" and info.value.value == 1.3e6
+    assert isinstance(info.value.__cause__, mcap_io.RemoteTraceback)
+    assert not out.exists() and list(tmp_path.iterdir()) == [request_file]
+    assert _no_children()
+
+
+@forked
 def test_warnings_reach_the_metadata(request_file, tmp_path, monkeypatch, small_chunks):
     real = checks.enforce
 
@@ -79,14 +130,17 @@ def test_warnings_reach_the_metadata(request_file, tmp_path, monkeypatch, small_
         return continuity
 
     monkeypatch.setattr(checks, "enforce", enforce)
-    out = {}
+    out, said = {}, {}
     for pipeline in (False, True):
         path = tmp_path / f"w{pipeline}.mcap"
-        _plan(request_file, path, monkeypatch, pipeline)
+        said[pipeline] = _plan(request_file, path, monkeypatch, pipeline)["warnings"]
         out[pipeline] = read_plan(path).metadata["fastplan"]["warnings"]
     assert out[True] == out[False] == "cable tension: a warning made by the test"
+    # and what the command prints: the chunk process's warnings, not this process's
+    assert said[True] == said[False] == ["cable tension: a warning made by the test"]
 
 
+@forked
 def test_a_limit_failing_in_the_chunk_process(request_file, tmp_path, monkeypatch, small_chunks):
     calls = {"n": 0}
 
@@ -112,6 +166,7 @@ def test_a_limit_failing_in_the_chunk_process(request_file, tmp_path, monkeypatc
     assert _no_children()
 
 
+@forked
 def test_exit_code_and_message_through_the_cli(request_file, tmp_path, monkeypatch,
                                                small_chunks, capsys):
     def enforce(sp, config, warnings, continuity=None):
@@ -129,6 +184,7 @@ def test_exit_code_and_message_through_the_cli(request_file, tmp_path, monkeypat
     assert _no_children()
 
 
+@forked
 def test_writer_failing_stops_the_chunk_process(request_file, tmp_path, monkeypatch,
                                                 small_chunks):
     real = mcap_io.PlanWriter.write_rows

@@ -13,7 +13,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -567,18 +567,37 @@ def _end_log(plan, warnings: list[str]) -> tuple[int, str, bytes]:
                                                                 "timeline", text)
 
 
-def _prepared(plan, chunks: Iterable, check, geometry, scene: bool, metadata: dict,
-              drawing=None, beams=None):
-    """Each chunk checked and encoded: (times, topics, messages due at its samples, the
-    warnings so far). A new warning is logged on ``/log`` at its instant (its ``t_ns``, else
-    the chunk's first sample)."""
+@dataclass(frozen=True)
+class Prepared:
+    """What :func:`write_plan` writes, as a value: iterating it checks and encodes each chunk
+    of ``chunks()`` and yields (times, topics, messages due at its samples, the warnings so
+    far). It pickles when its parts do (a plan, a config, ``functools.partial`` of a module
+    function, a check object), so that the chunk process may be spawned."""
+
+    plan: Any
+    chunks: Callable[[], Iterable]
+    check: Callable | None
+    geometry: Any
+    scene: bool
+    metadata: dict
+    drawing: Any = None
+    beams: Any = None
+
+    def __iter__(self):
+        return _prepared(self)
+
+
+def _prepared(job: Prepared):
+    """:meth:`Prepared.__iter__`. A new warning is logged on ``/log`` at its instant (its
+    ``t_ns``, else the chunk's first sample)."""
     from . import foxglove
-    timed = _timed(plan, metadata, drawing)
+    plan, check = job.plan, job.check
+    timed = _timed(plan, job.metadata, job.drawing)
     first, n = plan.grid()
     ends = (first, first + (n - 1) * plan.period_ns)
     k = 0
     warnings: list = []
-    for sp in chunks:
+    for sp in job.chunks():
         seen = len(warnings)
         if check is not None:
             warnings = list(check(sp) or ())
@@ -591,8 +610,8 @@ def _prepared(plan, chunks: Iterable, check, geometry, scene: bool, metadata: di
         while k < len(timed) and timed[k][0] <= last:
             due.append(timed[k])
             k += 1
-        if geometry is not None:
-            due += frame_messages(sp, geometry, scene, ends, beams)
+        if job.geometry is not None:
+            due += frame_messages(sp, job.geometry, job.scene, ends, job.beams)
         due += vibration_messages(sp)
         yield sp.t_ns, encode_setpoints(sp), due, [str(w) for w in warnings]
     warnings = [str(w) for w in warnings]
@@ -650,18 +669,19 @@ def _produce(conn, items: Iterable, parent_pid: int, depth: int = 1):
     thread.join()
 
 
-def _in_child(items: Iterable):
-    """Iterate ``items`` in a forked process, one step ahead of the consumer, so the next
+def _in_child(items: Iterable, start_method: str | None = None):
+    """Iterate ``items`` in a second process, one step ahead of the consumer, so the next
     chunk is computed, checked and encoded on the second core while this one is written.
 
-    The child inherits the plan by ``fork`` and sends each item through a pipe; it computes
-    at most one item beyond the one in the pipe, so memory stays bounded. The bytes
+    The child gets ``items`` by ``fork`` (it inherits them) or, with ``start_method``
+    ``"spawn"``, pickled (a :class:`Prepared` pickles); it sends each item through a pipe and
+    computes at most one item beyond the one in the pipe, so memory stays bounded. The bytes
     written are the same as in one process (the parent writes every item in order). An
     exception in the child is raised here at the item where it happened, with the child's
     traceback as its cause. When the consumer stops early the pipe closes and the child ends."""
     import multiprocessing as mp
     import pickle
-    ctx = mp.get_context("fork")
+    ctx = mp.get_context(start_method or START_METHOD)
     recv, send = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_produce, args=(send, items, os.getpid()),
                        name="fastplan-chunks")
@@ -700,17 +720,23 @@ def _in_child(items: Iterable):
 PIPELINE_MIN_SAMPLES = 50_000
 
 
-def _pipeline_available() -> bool:
-    """Linux only: fork is the start method there; elsewhere (macOS's system libraries are
-    not fork-safe, Windows has no fork) plans stay in one process."""
+def _default_start_method() -> str:
+    """``fork`` on Linux, where it is cheapest (the child has the plan without pickling it);
+    ``spawn`` elsewhere (macOS's system libraries are not fork-safe, Windows has no fork)."""
     import multiprocessing as mp
-    return sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods()
+    if sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods():
+        return "fork"
+    return "spawn"
 
 
-def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
+START_METHOD = _default_start_method()
+
+
+def write_plan(path: Path, plan, chunks: Callable[[], Iterable], metadata: dict[str, str],
                attachments: list[Attachment], check=None, geometry=None, scene: bool = False,
-               drawing=None, beams=None, progress=None, pipeline: bool = True):
-    """Write a plan atomically. ``chunks`` yields setpoint chunks in time order; ``check`` is
+               drawing=None, beams=None, progress=None, pipeline: bool = True) -> list[str]:
+    """Write a plan atomically and return the warnings ``check`` found (with the plan's own).
+    ``chunks()`` yields setpoint chunks in time order; ``check`` is
     called on each before it is written and may raise to abandon the file; it returns the
     warnings found so far, which go to ``metadata["warnings"]`` and to ``/log``. With
     ``geometry`` the Foxglove frames go to ``/tf`` (and with ``scene`` the cables to
@@ -722,8 +748,8 @@ def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
     (:func:`_in_child`) unless ``pipeline`` is false. ``progress(samples written, samples)`` is called after each chunk."""
     from . import foxglove
     first, n = plan.grid()
-    items = _prepared(plan, chunks, check, geometry, scene, metadata, drawing, beams)
-    if pipeline and n >= PIPELINE_MIN_SAMPLES and _pipeline_available():
+    items: Iterable = Prepared(plan, chunks, check, geometry, scene, metadata, drawing, beams)
+    if pipeline and n >= PIPELINE_MIN_SAMPLES:
         items = _in_child(items)
     with (to_stdout() if str(path) == "-" else atomic(path)) as stream:
         w = PlanWriter(stream)
@@ -750,3 +776,4 @@ def write_plan(path: Path, plan, chunks: Iterable, metadata: dict[str, str],
         if warnings:
             metadata = {**metadata, "warnings": "\n".join(warnings)}
         w.finish(metadata, attachments, first)
+    return warnings
