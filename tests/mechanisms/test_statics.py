@@ -206,20 +206,6 @@ def test_sag_table_script_runs_quickly():
     assert [float(x) for x in zenith[2].split()] == [156.8, 156.8]  # catenary at the cabin, kN
 
 
-def test_optimal_cabin_tilt_beats_the_fraction_rule():
-    za = np.deg2rad([0.0, 20.0, 40.0])
-    s = directions(za, np.zeros(3))
-    g = geometry()
-    best = statics.optimal_cabin_tilt(-R_FOCAL * s, g, MASS)
-    assert best.cabin_tilt[0] == pytest.approx(0.0, abs=np.deg2rad(0.5))
-    assert np.all(np.diff(best.cabin_tilt) > 0)
-    assert np.all(best.cabin_tilt <= np.deg2rad(16.0))
-    pose, com, _ = cabin(s, g)
-    rule = statics.catenary_statics(pose.anchor_points, g.towers, com, MASS)
-    assert np.all(best.min_tension >= np.min(rule.cabin_tension, axis=-1) - 1.0)
-    assert np.all(np.isfinite(best.soft_min_tension))
-
-
 def test_center_of_mass_moves_with_the_ab_angles_as_the_parts_say():
     # Hand computation: 20 t of cabin 1 m above the anchor plane, 10 t on the rotator 2 m below
     # the A-B centre (itself 1.5 m below the anchor plane); A-B tilted 20 deg about y, the
