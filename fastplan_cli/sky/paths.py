@@ -4,7 +4,7 @@ time, evaluated with their first three derivatives.
 The observed direction of a source is smooth (C-infinity) in time but each evaluation costs a
 rotation chain; fitting it once per observation on Chebyshev nodes, a few minutes a piece,
 gives its value, velocity, acceleration and jerk at every sample from a polynomial, accurate to
-about 1e-15 of the value (checked in tests/test_paths.py).
+about 1e-15 of the value and 1e-15 per s^k in its derivatives (tests/sky/test_paths.py).
 """
 
 from __future__ import annotations
