@@ -327,16 +327,22 @@ def bench_astrometry(quick: bool) -> dict:
     return out
 
 
+def _bytecode_env(work: Path) -> dict:
+    """The environment with bytecode kept, as an installed package has it: this environment
+    sets PYTHONDONTWRITEBYTECODE, which would recompile fastplan's own modules on every start
+    (0.15 s of a validate; site-packages have theirs), so the bytecode goes to a temporary
+    PYTHONPYCACHEPREFIX, filled by each command's first, untimed run."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(work / "pycache")
+    return env
+
+
 def bench_cold(work: Path, repeats: int) -> dict:
-    """Both commands with compiled bytecode, as an installed package has it: this
-    environment sets PYTHONDONTWRITEBYTECODE, which would recompile fastplan's own modules on
-    every start (site-packages have theirs), so the bytecode goes to a temporary
-    PYTHONPYCACHEPREFIX, filled by a first run of each command that is not timed."""
+    """Both commands with compiled bytecode (:func:`_bytecode_env`)."""
     req = work / "minute.yaml"
     req.write_text(track_request(1.0, 10))
     out = work / "minute.mcap"
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    env["PYTHONPYCACHEPREFIX"] = str(work / "pycache")
+    env = _bytecode_env(work)
     plan = _fastplan() + ["plan", str(req), "-o", str(out), "-q"]
     bare = [sys.executable, "-c", BARE]
     bare_writer = [sys.executable, "-c", BARE + ", mcap.writer"]
@@ -365,8 +371,9 @@ def bench_cold(work: Path, repeats: int) -> dict:
 def bench_validate(work: Path, repeats: int, quick: bool) -> dict:
     """Median wall time of ``fastplan validate`` per bundled example (quick: crab-track only),
     and of the long requests (quick: 3 cycles, 4 rows), after one untimed run of each (which
-    builds the pose rule's cache, in a directory of its own)."""
-    env = dict(os.environ, FASTPLAN_CACHE_DIR=str(work / "rule-cache"))
+    builds the pose rule's cache, in a directory of its own, and the bytecode:
+    :func:`_bytecode_env`)."""
+    env = dict(_bytecode_env(work), FASTPLAN_CACHE_DIR=str(work / "rule-cache"))
     reqs = ROOT / "configs" / "requests"
     names = ["crab-track"] if quick else sorted(p.stem for p in reqs.glob("*.yaml"))
     files = {n: reqs / f"{n}.yaml" for n in names}
