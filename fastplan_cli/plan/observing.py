@@ -639,7 +639,7 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
         return vibration.trace(seg, vibration.instants(T_, [tr_.x, tr_.y]), ctx.cfg, ctx.rule)
 
     split = [tr.beta, False]     # the split found for the last shaper tried
-    splits = {}
+    splits, limited = {}, {}     # per candidate: (split, gain); what its stretch was set by
     like = next((m for m in memo if tr.shape is not None and alike(tr.shape, m[0])), None)
 
     def build(cand):
@@ -660,7 +660,17 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
 
         def admit(seg, t_):
             fs = seg.feed.at(seg.start_ns + np.round(t_.t * NS).astype(np.int64))
-            return None if mechanism_peak(fs, ctx.cfg, ctx.rule)[0].factor > 1.0 else (seg, t_)
+            peak = mechanism_peak(fs, ctx.cfg, ctx.rule)[0]
+            if peak.factor <= 1.0:
+                return seg, t_
+            # (shaping.fastest raised the deviation's limits, not the derived mechanisms')
+            got = _stretch_shaped(ctx, a, target, lim, T_s * peak.factor, splits[cand][0], S,
+                                  gain, peak.mechanism)
+            if got is None:
+                return None
+            tr_l, T_l, limited[cand] = got
+            seg = segment(tr_l, T_l)
+            return seg, traced(seg, tr_l, T_l)
         return vibration.Built(None, finish, None, admit)
 
     rigid = segment(tr, T)
@@ -670,8 +680,35 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
         return T, None, who, (tr.beta, (1.0, 1.0))
     if tr.shape is not None:
         memo[:] = [(tr.shape, chosen.candidate) + splits[chosen.candidate]] + memo[:1]
-    return (chosen.segment.duration_s, vib.shaper(chosen.candidate), "vibration",
-            splits[chosen.candidate])
+    return (chosen.segment.duration_s, vib.shaper(chosen.candidate),
+            limited.get(chosen.candidate, "vibration"), splits[chosen.candidate])
+
+
+def _stretch_shaped(ctx: _Ctx, a, target, lim, T0: float, beta: float, shaper, gain,
+                    who: str):
+    """A shaped transition stretched until the derived mechanisms fit: the same shaper, split
+    and gain at the shortest fixed duration from ``T0`` on (the target moving meanwhile), as
+    :func:`_stretch_transition` does for a rigid one. Returns (transition, duration, what set
+    it), or None if no duration can be built or fits."""
+    prev, search = None, Stretch()
+    T = T0
+    for _ in range(30):
+        try:
+            tr = build_transition(a, target(T), lim, ctx.r, T, beta, shaper, gain)
+        except MotionError:
+            return None
+        peak, ranges = mechanism_peak(_sampled(tr, T), ctx.cfg, ctx.rule)
+        if ranges:
+            return None
+        if search.best is None and _stalled(peak.factor, prev):
+            return tr, T, who
+        if peak.factor > 1.0:
+            who, prev = peak.mechanism, peak.factor
+        nxt = search.step(T, peak.factor, (tr, T, who))
+        if nxt is None:
+            return search.best_at
+        T = nxt
+    return None
 
 
 def _ramp_multibeam(ctx, seg: Segment, path, edge_ns: int, is_start: bool):
