@@ -352,10 +352,9 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
             T = (t - t_end) / NS
             seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, False, last, m_cur)
             try:
-                built = build_transition(a, seg.feed.at(np.array([t])), s.lim, ctx.r, T,
-                                         s.beta, s.shaper, s.gain)
+                built, gain = _rebuilt(ctx, s, a, target, seg.feed.at(np.array([t])), T)
                 break
-            except MotionError:
+            except (InfeasibleError, MotionError):
                 continue
         else:
             continue
@@ -377,9 +376,25 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
             change = replace(change, info={**change.info, "rigid_s": s.rigid_s})
             tinfo["rigid_s"] = s.rigid_s
         # The next alike change starts from the slot that worked (the same from then on).
-        solved[k] = replace(s, slot_ns=t - t_end)
+        solved[k] = replace(s, slot_ns=t - t_end, gain=gain)
         return change, seg, mp, m_end, tinfo
     return None
+
+
+def _rebuilt(ctx: _Ctx, s: _Solved, a: FeedState, target, end: FeedState, T: float):
+    """The change of solution ``s`` built at exactly ``T`` s to ``end``, and its gain. A
+    shaped one whose gain does not reach this problem's end state (alike, not identical: the
+    deviation's rigid part a few ms short of its minimum) takes the gain found for this
+    problem at the same shaper and split, so that alike changes keep the same slot. Raises
+    MotionError (or InfeasibleError) if neither can be built."""
+    try:
+        return build_transition(a, end, s.lim, ctx.r, T, s.beta, s.shaper, s.gain), s.gain
+    except MotionError:
+        if s.shaper is None:
+            raise
+    gain = plan_shaped_transition(a, target, s.lim, ctx.r, s.beta, s.shaper, T,
+                                  "reused change", True)[3]
+    return build_transition(a, end, s.lim, ctx.r, T, s.beta, s.shaper, gain), gain
 
 
 def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: bool,
