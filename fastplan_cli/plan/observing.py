@@ -653,21 +653,21 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
     def traced(seg, tr_, T_):
         return vibration.trace(seg, vibration.instants(T_, [tr_.x, tr_.y]), ctx.cfg, ctx.rule)
 
-    split = [tr.beta, False]     # the split found for the last shaper tried
     splits, limited = {}, {}     # per candidate: (split, gain); what its stretch was set by
     like = next((m for m in memo if tr.shape is not None and alike(tr.shape, m[0])), None)
 
     def build(cand):
+        # Each shaper searches its own split (a shared one made a candidate's duration depend
+        # on which were tried before it, and so on its budget).
         S = vib.shaper(cand)
         reuse = like is not None and cand == like[1]
         try:
-            tr_s, T_s, split[0], gain = plan_shaped_transition(
-                a, target, lim, ctx.r, like[2] if reuse else split[0], S, T + S.duration,
-                what, split[1] or reuse, like[3] if reuse else None)
+            tr_s, T_s, beta, gain = plan_shaped_transition(
+                a, target, lim, ctx.r, like[2] if reuse else tr.beta, S, T + S.duration,
+                what, reuse, like[3] if reuse else None)
         except (InfeasibleError, MotionError):
             return None
-        split[1] = True
-        splits[cand] = (split[0], gain)
+        splits[cand] = (beta, gain)
 
         def finish():
             seg = segment(tr_s, T_s)
