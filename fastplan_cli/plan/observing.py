@@ -614,18 +614,40 @@ def _shaped_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kin
                     f"the {what} of {ctx.obs.name!r}", exc, ctx.obs.name) from None
 
 
+# How a map's later changes are predicted to repeat a change's own state: as it is (a
+# raster's fly-backs, every other step of a zigzag) and with alternating sign (an on/off's
+# way back, a zigzag's step back: measured 0.45 and 0.54 of the state off these).
+LATER_SIGNS = (1.0, -1.0)
+
+
 def _change_excess(ctx: _Ctx, known, since_s: float, piece_s: float, later: int):
     """The budget of a change starting ``since_s`` after the observation's first data
-    (:func:`_shape_change`): ``excess(duration_s, z)``, <= 1 within it."""
+    (:func:`_shape_change`): ``excess(duration_s, z)``, <= 1 within it.
+
+    The limit holds at the next piece's start: the observation's known state decayed over the
+    change plus its own ``z`` (both exact in the model), plus what came before the start
+    segment by its decayed bound (its phase is unknown; the residual is a norm). Room is left
+    for the ``later`` changes, predicted from ``z`` in its known phase: each later piece's
+    start, one piece and this change's duration after the last, is within the limit with
+    every later change adding ``z`` again, and again with alternating sign (LATER_SIGNS).
+    The prediction only shares the room out; each later change is judged on its own state."""
     vib = ctx.res.vibration
 
+    def ratio(state, t_s):
+        allowed = vib.limit - ctx.pre_budget * vib.decay_factor(t_s)
+        return vibration.worst_ratio(vib.residual(state), allowed)
+
     def excess(Tt, z):
-        allowed = vib.limit - ctx.pre_budget * vib.decay_factor(since_s + Tt)
-        rho = vib.decay_factor(piece_s + Tt)
-        cap = allowed * (1.0 - rho) / (1.0 - rho ** (later + 1))
-        return np.maximum(
-            vibration.worst_ratio(vib.residual(vib.decay(known.z, Tt) + z), allowed),
-            vibration.worst_ratio(vib.residual(z), cap))
+        Tt = np.asarray(Tt, dtype=float)
+        P = piece_s + Tt
+        at_next = vib.decay(known.z, Tt) + z
+        worst = ratio(at_next, since_s + Tt)
+        for sign in LATER_SIGNS if later > 0 else ():
+            state = at_next
+            for k in range(1, later + 1):
+                state = vib.decay(state, P) + sign ** k * z
+                worst = np.maximum(worst, ratio(state, since_s + Tt + k * P))
+        return worst
     return excess
 
 
@@ -635,9 +657,8 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
     """The shortest shaping of a transition (or on/off change) that keeps the observation's
     known modelled state plus the decayed bound of what came before its start segment within
     the limit at the next piece's start (plan/vibration.py), and leaves room for the ``later``
-    changes after it: its own oscillation at most what lets that many more, each as large and
-    in the worst phase, decaying over pieces of ``piece_s`` s, stay within the limit (without
-    that a map of short rows runs out of room: 1 - rho^(m+1) over 1 - rho of the limit).
+    changes after it, pieces of ``piece_s`` s apart, predicted to repeat its own state in its
+    known phase (:func:`_change_excess`; without that a map of short rows runs out of room).
     ``memo``: the last two shaped changes of this observation, (problem shape, candidate,
     split, gain), newest first; one alike this change's rigid problem (scans.alike: a map's
     rows are) has its candidate tried first, at its split and gain. ``stall``: the search may
