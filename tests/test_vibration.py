@@ -1,11 +1,13 @@
 """Plans that leave the cabin still (issue 13): the independent oscillator simulation of
 tests/vibration_sim.py on every example as written (41 frequencies of the band, from the
-MCAP alone), the model's own numbers against it, ``vibration: off`` against a rigid plan, a
+MCAP alone), the model's own numbers against it, alike changes of a map alike, a change's
+budget against its predicted successors, ``vibration: off`` against a rigid plan, a
 request's override against the config, and the infeasible switch."""
 
 import json
 import re
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +15,8 @@ import pytest
 from examples import EXAMPLES
 from fastplan_cli.app import run_plan
 from fastplan_cli.errors import InfeasibleError, RequestError
+from fastplan_cli.plan import observing, vibration
+from fastplan_cli.sky.scans import alike, problem_shape
 from planio import read_plan
 from vibration_sim import frequencies, observe_worst
 
@@ -65,6 +69,92 @@ def test_rigid_durations_and_residuals_reported(name, example_data):
     assert np.all(data.arr("/vibration", "limit") == LIMIT_M)
     obs = [v for v in vib["segments"] if v["kind"] == "observe"]
     assert max(o["residual_m"] for o in obs) <= LIMIT_M
+
+
+def _changes(segments) -> list:
+    """The transitions or on/off changes between an observation's observing segments."""
+    obs = [i for i, s in enumerate(segments) if s.kind == "observe"]
+    return [s for s in segments[obs[0] + 1:obs[-1]] if s.kind != "observe"]
+
+
+def _alike_durations_equal(segments, r: float) -> int:
+    """Assert that changes of alike problems (as the planner's reuse compares them) have the
+    same duration to 1 ms; returns how many alike pairs there were."""
+    shapes = []
+    for seg in _changes(segments):
+        start, end = (seg.feed.at(np.array([t])) for t in (seg.start_ns, seg.end_ns))
+        shapes.append((problem_shape(start, end, r), seg.duration_s))
+    pairs = 0
+    for k, (a, Ta) in enumerate(shapes):
+        for b, Tb in shapes[k + 1:]:
+            if alike(a, b, observing.REUSE_REL, backwards=False):
+                pairs += 1
+                assert abs(Ta - Tb) <= 1e-3, (Ta, Tb)
+    return pairs
+
+
+@pytest.mark.parametrize("name", ["otf-ra", "onoff", "otf-dec"])
+def test_alike_changes_of_a_map_take_identical_durations(name, example_build):
+    plan, res = example_build(name)
+    assert _alike_durations_equal(plan.segments, res.config.focal_surface_radius) >= 1
+
+
+ZIGZAG = ("observations:\n  - name: map\n    mode: otf\n"
+          '    target: {ra: "05h34m31.94s", dec: "+22d00m52.2s"}\n'
+          "    start: 2026-12-13T16:00:00Z\n"
+          "    scan: {direction: dec, speed: 15 arcsec/s, length: 30 arcmin, rows: 4, "
+          "spacing: 3 arcmin, pattern: zigzag}\n")
+
+
+def test_a_shaped_transition_over_the_cabin_limit_is_stretched(tmp_path):
+    # Dec rows 3 arcmin apart: the weakest shaper whose own oscillation is within the limit
+    # takes the cabin past its limits once shaping.fastest raises the deviation's; it is
+    # stretched, not dropped for a stronger one.
+    from fastplan_cli.input.request import read_request
+    from fastplan_cli.plan import planner
+    out = _plan(tmp_path, ZIGZAG)
+    plan, res = planner.build_plan(read_request(out.with_suffix(".yaml")), planner.Options(
+        rate_hz=1, iers=ROOT / "tests" / "golden" / "finals2000A-2026-12.txt"))
+    changes = _changes(plan.segments)
+    assert len(changes) == 3
+    for seg in changes:
+        assert seg.info["limited_by"] == "cabin"
+        assert seg.duration_s > seg.info["rigid_s"]
+    assert _alike_durations_equal(plan.segments, res.config.focal_surface_radius) >= 1
+    data = read_plan(out)
+    assert observe_worst(data, frequencies(41))["map"].max() <= LIMIT_M
+
+
+def test_a_change_budget_holds_the_limit_for_its_predicted_successors():
+    # The budget's recurrence against the model's own integrator (vibration.along): a change
+    # at its budget, repeated as it is or with alternating sign after pieces of 60 s, keeps
+    # every piece's start within the limit (and what came before by its decayed bound), and
+    # a change 2 % larger does not.
+    model = vibration.Model.build(0.12, 0.2, 0.004, 1e-3)
+    ctx = SimpleNamespace(res=SimpleNamespace(vibration=model), pre_budget=0.25 * model.limit)
+    T, piece, later = 20.0, 60.0, 3
+    t = np.linspace(0.0, T, 161)
+    a = np.zeros((t.size, 3))
+    a[:, 0] = np.sin(2 * np.pi * t / T)
+    a[:, 1] = 0.4 * np.sin(np.pi * t / T) ** 2
+    excess = observing._change_excess(ctx, vibration.Known.at(model), 0.0, piece, later)
+    unit = vibration.Trace(t, a)
+    scale = 1.0 / excess(T, vibration.contribution(unit, model))
+
+    def worst_start(s):
+        """Largest residual over allowed at the pieces' starts, over both sign patterns."""
+        worst = 0.0
+        for sign in (1.0, -1.0):
+            z = model.zero()
+            for k in range(later + 1):
+                z = vibration.along(vibration.Trace(t, sign ** k * s * a), z, model)[2]
+                allowed = model.limit - ctx.pre_budget * model.decay_factor(k * (T + piece) + T)
+                worst = max(worst, float(np.max(model.residual(z) / allowed)))
+                z = vibration.along(vibration.still(piece), z, model)[2]
+        return worst
+
+    assert worst_start(scale) <= 1.0 + 1e-9
+    assert worst_start(1.02 * scale) > 1.0
 
 
 def _track(start: str, minutes: int = 2, name: str = "crab", extra: str = "") -> str:
