@@ -17,9 +17,10 @@ Budgets (fractions of ``MARGIN * max_residual``; the rest of the limit is kept f
 discretisation): at an observation's first data, what comes from before its start segment
 (earlier observations, the switch) at most PRE_SHARE, the start segment's own oscillation the
 rest; within an observation, each transition keeps the known state of the observation's own
-segments plus the decayed bound of what came before within the limit; a termination leaves at
-most END_SHARE of its own, and a park at most END_SHARE in all, so that what follows starts
-from a nearly still cabin.
+segments plus the decayed bound of what came before within the limit, and leaves room for the
+later ones, predicted from its own state in its known phase (plan/observing.py,
+``_change_excess``); a termination leaves at most END_SHARE of its own, and a park at most
+END_SHARE in all, so that what follows starts from a nearly still cabin.
 """
 
 from __future__ import annotations
