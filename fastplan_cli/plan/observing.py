@@ -701,7 +701,7 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
                 return seg, t_
             # (shaping.fastest raised the deviation's limits, not the derived mechanisms')
             got = _stretch_shaped(ctx, a, target, lim, T_s * peak.factor, splits[cand][0], S,
-                                  gain, peak.mechanism)
+                                  gain, peak.mechanism, kind)
             if got is None:
                 return None
             tr_l, T_l, limited[cand] = got
@@ -721,30 +721,18 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
 
 
 def _stretch_shaped(ctx: _Ctx, a, target, lim, T0: float, beta: float, shaper, gain,
-                    who: str):
+                    who: str, kind: str):
     """A shaped transition stretched until the derived mechanisms fit: the same shaper, split
     and gain at the shortest fixed duration from ``T0`` on (the target moving meanwhile), as
     :func:`_stretch_transition` does for a rigid one. Returns (transition, duration, what set
     it), or None if no duration can be built or fits."""
-    prev, search = None, Stretch()
-    T = T0
-    for _ in range(30):
-        try:
-            tr = build_transition(a, target(T), lim, ctx.r, T, beta, shaper, gain)
-        except MotionError:
-            return None
-        peak, ranges = mechanism_peak(_sampled(tr, T), ctx.cfg, ctx.rule)
-        if ranges:
-            return None
-        if search.best is None and _stalled(peak.factor, prev):
-            return tr, T, who
-        if peak.factor > 1.0:
-            who, prev = peak.mechanism, peak.factor
-        nxt = search.step(T, peak.factor, (tr, T, who))
-        if nxt is None:
-            return search.best_at
-        T = nxt
-    return None
+    def rebuild(T):
+        return T, build_transition(a, target(T), lim, ctx.r, T, beta, shaper, gain)
+    try:
+        T, tr, who = _stretched(ctx, *rebuild(T0), who, rebuild, kind)
+    except InfeasibleError:         # (MotionError too: a duration the deviation cannot meet)
+        return None
+    return tr, T, who
 
 
 def _ramp_multibeam(ctx, seg: Segment, path, edge_ns: int, is_start: bool):
@@ -802,7 +790,17 @@ def _stalled(factor: float, previous: float | None) -> bool:
 
 def _stretch_transition(ctx, a, target, lim, T, tr, kind):
     """Stretch a transition until the derived mechanisms fit (the target moves meanwhile)."""
-    who, prev, search = "feed", None, Stretch()
+    def rebuild(T_):
+        T_ = settle_duration(a, target, lim, ctx.r, tr.beta, T_, what=kind)
+        return T_, build_transition(a, target(T_), lim, ctx.r, T_, tr.beta)
+    return _stretched(ctx, T, tr, "feed", rebuild, kind)
+
+
+def _stretched(ctx, T, tr, who: str, rebuild, kind: str):
+    """The stretch search (stages.Stretch) from transition ``tr`` of ``T`` s, ``rebuild(T)``
+    giving the (duration, transition) planned for a duration asked: (T, transition, what set
+    it). Raises InfeasibleError for a range no stretch can fix, or if no duration fits."""
+    prev, search = None, Stretch()
     for _ in range(30):
         peak, ranges = mechanism_peak(_sampled(tr, T), ctx.cfg, ctx.rule)
         if ranges:
@@ -819,8 +817,7 @@ def _stretch_transition(ctx, a, target, lim, T, tr, kind):
         nxt = search.step(T, peak.factor, (T, tr, who))
         if nxt is None:
             return search.best_at
-        T = settle_duration(a, target, lim, ctx.r, tr.beta, nxt, what=kind)
-        tr = build_transition(a, target(T), lim, ctx.r, T, tr.beta)
+        T, tr = rebuild(nxt)
     raise InfeasibleError(f"observation {ctx.obs.name!r}: no {kind} duration keeps the {who} "
                           "within its limits", observation=ctx.obs.name, mechanism=who)
 
