@@ -352,10 +352,9 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
             T = (t - t_end) / NS
             seg, mp, m_end = _place(ctx, piece, t, dur_ns, line_at, False, last, m_cur)
             try:
-                built = build_transition(a, seg.feed.at(np.array([t])), s.lim, ctx.r, T,
-                                         s.beta, s.shaper, s.gain)
+                built, gain = _rebuilt(ctx, s, a, target, seg.feed.at(np.array([t])), T)
                 break
-            except MotionError:
+            except (InfeasibleError, MotionError):
                 continue
         else:
             continue
@@ -377,9 +376,25 @@ def _reused(ctx: _Ctx, solved: list, a: FeedState, target, t_end: int, piece: _P
             change = replace(change, info={**change.info, "rigid_s": s.rigid_s})
             tinfo["rigid_s"] = s.rigid_s
         # The next alike change starts from the slot that worked (the same from then on).
-        solved[k] = replace(s, slot_ns=t - t_end)
+        solved[k] = replace(s, slot_ns=t - t_end, gain=gain)
         return change, seg, mp, m_end, tinfo
     return None
+
+
+def _rebuilt(ctx: _Ctx, s: _Solved, a: FeedState, target, end: FeedState, T: float):
+    """The change of solution ``s`` built at exactly ``T`` s to ``end``, and its gain. A
+    shaped one whose gain does not reach this problem's end state (alike, not identical: the
+    deviation's rigid part a few ms short of its minimum) takes the gain found for this
+    problem at the same shaper and split, so that alike changes keep the same slot. Raises
+    MotionError (or InfeasibleError) if neither can be built."""
+    try:
+        return build_transition(a, end, s.lim, ctx.r, T, s.beta, s.shaper, s.gain), s.gain
+    except MotionError:
+        if s.shaper is None:
+            raise
+    gain = plan_shaped_transition(a, target, s.lim, ctx.r, s.beta, s.shaper, T,
+                                  "reused change", True)[3]
+    return build_transition(a, end, s.lim, ctx.r, T, s.beta, s.shaper, gain), gain
 
 
 def _join(ctx: _Ctx, prev: Segment, piece: _Piece, dur_ns: int, line_at, last: bool,
@@ -599,18 +614,40 @@ def _shaped_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kin
                     f"the {what} of {ctx.obs.name!r}", exc, ctx.obs.name) from None
 
 
+# How a map's later changes are predicted to repeat a change's own state: as it is (a
+# raster's fly-backs, every other step of a zigzag) and with alternating sign (an on/off's
+# way back, a zigzag's step back: measured 0.45 and 0.54 of the state off these).
+LATER_SIGNS = (1.0, -1.0)
+
+
 def _change_excess(ctx: _Ctx, known, since_s: float, piece_s: float, later: int):
     """The budget of a change starting ``since_s`` after the observation's first data
-    (:func:`_shape_change`): ``excess(duration_s, z)``, <= 1 within it."""
+    (:func:`_shape_change`): ``excess(duration_s, z)``, <= 1 within it.
+
+    The limit holds at the next piece's start: the observation's known state decayed over the
+    change plus its own ``z`` (both exact in the model), plus what came before the start
+    segment by its decayed bound (its phase is unknown; the residual is a norm). Room is left
+    for the ``later`` changes, predicted from ``z`` in its known phase: each later piece's
+    start, one piece and this change's duration after the last, is within the limit with
+    every later change adding ``z`` again, and again with alternating sign (LATER_SIGNS).
+    The prediction only shares the room out; each later change is judged on its own state."""
     vib = ctx.res.vibration
 
+    def ratio(state, t_s):
+        allowed = vib.limit - ctx.pre_budget * vib.decay_factor(t_s)
+        return vibration.worst_ratio(vib.residual(state), allowed)
+
     def excess(Tt, z):
-        allowed = vib.limit - ctx.pre_budget * vib.decay_factor(since_s + Tt)
-        rho = vib.decay_factor(piece_s + Tt)
-        cap = allowed * (1.0 - rho) / (1.0 - rho ** (later + 1))
-        return np.maximum(
-            vibration.worst_ratio(vib.residual(vib.decay(known.z, Tt) + z), allowed),
-            vibration.worst_ratio(vib.residual(z), cap))
+        Tt = np.asarray(Tt, dtype=float)
+        P = piece_s + Tt
+        at_next = vib.decay(known.z, Tt) + z
+        worst = ratio(at_next, since_s + Tt)
+        for sign in LATER_SIGNS if later > 0 else ():
+            state = at_next
+            for k in range(1, later + 1):
+                state = vib.decay(state, P) + sign ** k * z
+                worst = np.maximum(worst, ratio(state, since_s + Tt + k * P))
+        return worst
     return excess
 
 
@@ -620,9 +657,8 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
     """The shortest shaping of a transition (or on/off change) that keeps the observation's
     known modelled state plus the decayed bound of what came before its start segment within
     the limit at the next piece's start (plan/vibration.py), and leaves room for the ``later``
-    changes after it: its own oscillation at most what lets that many more, each as large and
-    in the worst phase, decaying over pieces of ``piece_s`` s, stay within the limit (without
-    that a map of short rows runs out of room: 1 - rho^(m+1) over 1 - rho of the limit).
+    changes after it, pieces of ``piece_s`` s apart, predicted to repeat its own state in its
+    known phase (:func:`_change_excess`; without that a map of short rows runs out of room).
     ``memo``: the last two shaped changes of this observation, (problem shape, candidate,
     split, gain), newest first; one alike this change's rigid problem (scans.alike: a map's
     rows are) has its candidate tried first, at its split and gain. ``stall``: the search may
@@ -638,21 +674,21 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
     def traced(seg, tr_, T_):
         return vibration.trace(seg, vibration.instants(T_, [tr_.x, tr_.y]), ctx.cfg, ctx.rule)
 
-    split = [tr.beta, False]     # the split found for the last shaper tried
-    splits = {}
+    splits, limited = {}, {}     # per candidate: (split, gain); what its stretch was set by
     like = next((m for m in memo if tr.shape is not None and alike(tr.shape, m[0])), None)
 
     def build(cand):
+        # Each shaper searches its own split (a shared one made a candidate's duration depend
+        # on which were tried before it, and so on its budget).
         S = vib.shaper(cand)
         reuse = like is not None and cand == like[1]
         try:
-            tr_s, T_s, split[0], gain = plan_shaped_transition(
-                a, target, lim, ctx.r, like[2] if reuse else split[0], S, T + S.duration,
-                what, split[1] or reuse, like[3] if reuse else None)
+            tr_s, T_s, beta, gain = plan_shaped_transition(
+                a, target, lim, ctx.r, like[2] if reuse else tr.beta, S, T + S.duration,
+                what, reuse, like[3] if reuse else None)
         except (InfeasibleError, MotionError):
             return None
-        split[1] = True
-        splits[cand] = (split[0], gain)
+        splits[cand] = (beta, gain)
 
         def finish():
             seg = segment(tr_s, T_s)
@@ -660,7 +696,17 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
 
         def admit(seg, t_):
             fs = seg.feed.at(seg.start_ns + np.round(t_.t * NS).astype(np.int64))
-            return None if mechanism_peak(fs, ctx.cfg, ctx.rule)[0].factor > 1.0 else (seg, t_)
+            peak = mechanism_peak(fs, ctx.cfg, ctx.rule)[0]
+            if peak.factor <= 1.0:
+                return seg, t_
+            # (shaping.fastest raised the deviation's limits, not the derived mechanisms')
+            got = _stretch_shaped(ctx, a, target, lim, T_s * peak.factor, splits[cand][0], S,
+                                  gain, peak.mechanism, kind)
+            if got is None:
+                return None
+            tr_l, T_l, limited[cand] = got
+            seg = segment(tr_l, T_l)
+            return seg, traced(seg, tr_l, T_l)
         return vibration.Built(None, finish, None, admit)
 
     rigid = segment(tr, T)
@@ -670,8 +716,23 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
         return T, None, who, (tr.beta, (1.0, 1.0))
     if tr.shape is not None:
         memo[:] = [(tr.shape, chosen.candidate) + splits[chosen.candidate]] + memo[:1]
-    return (chosen.segment.duration_s, vib.shaper(chosen.candidate), "vibration",
-            splits[chosen.candidate])
+    return (chosen.segment.duration_s, vib.shaper(chosen.candidate),
+            limited.get(chosen.candidate, "vibration"), splits[chosen.candidate])
+
+
+def _stretch_shaped(ctx: _Ctx, a, target, lim, T0: float, beta: float, shaper, gain,
+                    who: str, kind: str):
+    """A shaped transition stretched until the derived mechanisms fit: the same shaper, split
+    and gain at the shortest fixed duration from ``T0`` on (the target moving meanwhile), as
+    :func:`_stretch_transition` does for a rigid one. Returns (transition, duration, what set
+    it), or None if no duration can be built or fits."""
+    def rebuild(T):
+        return T, build_transition(a, target(T), lim, ctx.r, T, beta, shaper, gain)
+    try:
+        T, tr, who = _stretched(ctx, *rebuild(T0), who, rebuild, kind)
+    except InfeasibleError:         # (MotionError too: a duration the deviation cannot meet)
+        return None
+    return tr, T, who
 
 
 def _ramp_multibeam(ctx, seg: Segment, path, edge_ns: int, is_start: bool):
@@ -729,7 +790,17 @@ def _stalled(factor: float, previous: float | None) -> bool:
 
 def _stretch_transition(ctx, a, target, lim, T, tr, kind):
     """Stretch a transition until the derived mechanisms fit (the target moves meanwhile)."""
-    who, prev, search = "feed", None, Stretch()
+    def rebuild(T_):
+        T_ = settle_duration(a, target, lim, ctx.r, tr.beta, T_, what=kind)
+        return T_, build_transition(a, target(T_), lim, ctx.r, T_, tr.beta)
+    return _stretched(ctx, T, tr, "feed", rebuild, kind)
+
+
+def _stretched(ctx, T, tr, who: str, rebuild, kind: str):
+    """The stretch search (stages.Stretch) from transition ``tr`` of ``T`` s, ``rebuild(T)``
+    giving the (duration, transition) planned for a duration asked: (T, transition, what set
+    it). Raises InfeasibleError for a range no stretch can fix, or if no duration fits."""
+    prev, search = None, Stretch()
     for _ in range(30):
         peak, ranges = mechanism_peak(_sampled(tr, T), ctx.cfg, ctx.rule)
         if ranges:
@@ -746,8 +817,7 @@ def _stretch_transition(ctx, a, target, lim, T, tr, kind):
         nxt = search.step(T, peak.factor, (T, tr, who))
         if nxt is None:
             return search.best_at
-        T = settle_duration(a, target, lim, ctx.r, tr.beta, nxt, what=kind)
-        tr = build_transition(a, target(T), lim, ctx.r, T, tr.beta)
+        T, tr = rebuild(nxt)
     raise InfeasibleError(f"observation {ctx.obs.name!r}: no {kind} duration keeps the {who} "
                           "within its limits", observation=ctx.obs.name, mechanism=who)
 
