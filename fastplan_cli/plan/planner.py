@@ -26,7 +26,7 @@ from ..mechanisms.states import mechanism_states
 from ..mechanisms.rotations import tilt_torsion_angles
 from ..input.request import Observation, Request
 from .observing import check_track_zenith, plan_observation
-from .stages import SHAPED_SPEEDS, hold, ropes, shift, switch
+from .stages import hold, ropes, shift, switch
 from . import vibration
 from .timeline import Plan, Segment
 from ..units import NS, utc
@@ -254,34 +254,23 @@ def load_end_state(path: Path, where) -> tuple[np.ndarray, float, int]:
 
 
 def _stages(obs: Observation, start_ns: int, res: Resolved, eop, pos, angle, rule, z=None,
-            phase_known: bool = True, t_free: int | None = None):
+            phase_known: bool = True):
     """An observation's own segments from ``start_ns`` and the switch that brings the feed
     from rest at ``pos`` to where they begin (planned from t = 0, to be shifted); with a
     vibration model the switch starts from the modelled state ``z`` (a still cabin if None;
-    only its amplitude counts unless ``phase_known``: the switch may start later). With
-    ``t_free`` the switch leaves then, and the hold after it (at least the time to spare
-    beyond the longest the shaped switch can take) counts in its budget: what came before
-    decays during it."""
+    only its amplitude counts unless ``phase_known``: the switch may start later). The switch
+    meets its budget by the observation's first data without counting on a hold after it:
+    what a hold would let decay is the damping's to give, and plans stay within the limit
+    undamped too where the time allows (docs/design.md, "Vibration")."""
     op = plan_observation(obs, start_ns, res, eop, rule, angle)
     vib = res.vibration
-    if vib is None:
-        legs = switch(pos, op.p1, 0, angle, op.m1, res.config, obs.name, rule)
-        return op, legs, sum(s.end_ns - s.start_ns for s in legs)
-    spare_s = 0.0
-    if t_free is not None and phase_known:
-        rigid = switch(pos, op.p1, 0, angle, op.m1, res.config, obs.name, rule)
-        longest = sum(s.duration_s for s in rigid) / min(SHAPED_SPEEDS) + \
-            len(rigid) * vib.candidates[-1].duration_s
-        spare_s = max(0.0, (op.ready_ns - t_free) / NS - longest)
-    for hold_s in dict.fromkeys((spare_s, 0.0)):
+    budget = None
+    if vib is not None:
         budget = vibration.SwitchBudget.at(
             vib, vib.zero() if z is None else z, np.full(vib.band.f_hz.size, op.pre_budget),
-            (op.data_ns - op.ready_ns) / NS + hold_s, phase_known)
-        legs = switch(pos, op.p1, 0, angle, op.m1, res.config, obs.name, rule, budget)
-        need = sum(s.end_ns - s.start_ns for s in legs)
-        if t_free is None or op.ready_ns - t_free - need >= hold_s * NS:
-            break       # (else planned again for no hold: the plan reports what cannot fit)
-    return op, legs, need
+            (op.data_ns - op.ready_ns) / NS, phase_known)
+    legs = switch(pos, op.p1, 0, angle, op.m1, res.config, obs.name, rule, budget)
+    return op, legs, sum(s.end_ns - s.start_ns for s in legs)
 
 
 def _earliest_start(obs, res, eop, pos, angle, rule, t_free: int, z=None) -> int:
@@ -530,7 +519,7 @@ def build_plan(request: Request, options: Options = Options(),
         # From a flexible park the switch leaves when it must: the phase of what the park
         # left is not known while it is planned.
         op, legs, need = _stages(obs, obs.start_ns, res, eop, pos, angle, rule, z,
-                                 prev_park != "flexible", t_free)
+                                 prev_park != "flexible")
         ready = op.ready_ns
         if t_free is None:
             t0 = ((ready - need) // res.period_ns) * res.period_ns
