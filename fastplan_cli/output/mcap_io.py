@@ -409,7 +409,9 @@ class to_stdout:
 
 
 def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
-    """Encode a :class:`~fastplan_cli.plan.planner.Setpoints` chunk into the setpoint topics."""
+    """Encode a :class:`~fastplan_cli.plan.planner.Setpoints` chunk into the setpoint topics,
+    each as soon as its columns are made: a column is a list of small bytes objects, and the
+    four topics' columns at once would take 80 MB for 10 000 samples."""
     n = sp.t_ns.size
     norm = np.linalg.norm
     feed = (Message(n).strings("segment", sp.segment).strings("observation", sp.observation)
@@ -429,7 +431,8 @@ def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
             .degrees("illumination_angle_deg", sp.illumination_angle)
             .degrees("tilt_azimuth_deg", sp.tilt_azimuth).degrees("tilt_deg", sp.tilt)
             .degrees("torsion_deg", sp.torsion).degrees("zenith_angle_deg", sp.zenith_angle)
-            .degrees("ra_deg", sp.ra, nullable=True).degrees("dec_deg", sp.dec, nullable=True))
+            .degrees("ra_deg", sp.ra, nullable=True).degrees("dec_deg", sp.dec, nullable=True)
+            ).encode()
     cable = (Message(n).vector("control_point", sp.control_point)
              .vector("cabin_center", sp.cabin_center)
              .number("cabin_tilt_azimuth", sp.cabin_tilt_azimuth)
@@ -446,7 +449,7 @@ def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
              .degrees("cabin_tilt_azimuth_deg", sp.cabin_tilt_azimuth)
              .degrees("cabin_tilt_deg", sp.cabin_tilt)
              .degrees("cabin_angular_rate_deg_per_s", sp.cabin_omega[:, 0])
-             .degrees("cabin_angular_accel_deg_per_s2", sp.cabin_omega[:, 1]))
+             .degrees("cabin_angular_accel_deg_per_s2", sp.cabin_omega[:, 1])).encode()
     ab = (Message(n).number("theta_a", sp.ab[0, :, 0]).number("theta_b", sp.ab[0, :, 1])
           .number("rate_a", sp.ab[1, :, 0]).number("rate_b", sp.ab[1, :, 1])
           .number("accel_a", sp.ab[2, :, 0]).number("accel_b", sp.ab[2, :, 1])
@@ -454,13 +457,12 @@ def encode_setpoints(sp) -> list[tuple[str, list[bytes]]]:
           .degrees("rate_a_deg_per_s", sp.ab[1, :, 0])
           .degrees("rate_b_deg_per_s", sp.ab[1, :, 1])
           .degrees("accel_a_deg_per_s2", sp.ab[2, :, 0])
-          .degrees("accel_b_deg_per_s2", sp.ab[2, :, 1]))
+          .degrees("accel_b_deg_per_s2", sp.ab[2, :, 1])).encode()
     mb = (Message(n).number("angle", sp.multibeam[0]).number("rate", sp.multibeam[1])
           .number("accel", sp.multibeam[2]).degrees("angle_deg", sp.multibeam[0])
           .degrees("rate_deg_per_s", sp.multibeam[1])
-          .degrees("accel_deg_per_s2", sp.multibeam[2]))
-    return [("/feed", feed.encode()), ("/cable_robot", cable.encode()),
-            ("/ab_rotator", ab.encode()), ("/multibeam", mb.encode())]
+          .degrees("accel_deg_per_s2", sp.multibeam[2])).encode()
+    return [("/feed", feed), ("/cable_robot", cable), ("/ab_rotator", ab), ("/multibeam", mb)]
 
 
 def encode_segment(seg) -> bytes:
