@@ -204,6 +204,19 @@ def test_writer_failing_stops_the_chunk_process(request_file, tmp_path, monkeypa
     assert _no_children()
 
 
+def test_items_larger_than_a_pickle_frame_arrive_whole():
+    """Items go through the pipe frame by frame: large arrays (which the pickler hands over
+    as buffers), many small messages, and several items in a row arrive as they were sent."""
+    import numpy as np
+    big = np.arange(300_000, dtype=np.int64)
+    msgs = [bytes([k % 251]) * (700 + k % 300) for k in range(20_000)]
+    sent = [(big, [("/feed", msgs)], [(1, "/log", b"x")], ["w"]), (big[:3], [], [], []), 7]
+    got = list(mcap_io._in_child(iter(sent)))
+    assert len(got) == 3 and np.array_equal(got[0][0], big) and got[0][1:] == sent[0][1:]
+    assert np.array_equal(got[1][0], big[:3]) and got[2] == 7
+    assert _no_children()
+
+
 def test_an_error_that_does_not_pickle(tmp_path, monkeypatch):
     class Odd(Exception):
         def __init__(self, a, b):

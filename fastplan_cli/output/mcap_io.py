@@ -7,6 +7,7 @@ topic with a JSON Schema whose descriptions give units.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import sys
@@ -616,6 +617,7 @@ def _prepared(job: Prepared):
             due += frame_messages(sp, job.geometry, job.scene, ends, job.beams)
         due += vibration_messages(sp)
         yield sp.t_ns, encode_setpoints(sp), due, [str(w) for w in warnings]
+        del sp, due          # not kept while the next chunk is computed
     warnings = [str(w) for w in warnings]
     yield np.zeros(0, dtype=np.int64), [], timed[k:] + [_end_log(plan, warnings)], warnings
 
@@ -627,48 +629,73 @@ class RemoteTraceback(Exception):
         return self.args[0]
 
 
-def _produce(conn, items: Iterable, parent_pid: int, depth: int = 1):
-    """Chunk process: send each item, pickled, then ``("done", None)``; an exception is sent
-    with its traceback text, and the process ends (a closed pipe means the writer stopped).
-    A sender thread lets the computation run up to ``depth`` items ahead of the pipe."""
+class _Frames(io.RawIOBase):
+    """A pipe ``Connection`` as a stream of bytes, so that an item is pickled into it and
+    unpickled out of it frame by frame (pickle's frames of 64 KiB, one message each): neither
+    process holds an item pickled whole (about 33 MB for 10 000 samples), nor, on reading,
+    the grown copies of it that ``recv_bytes`` of one large message makes."""
+
+    def __init__(self, conn):
+        self._conn = conn
+        self._buf = memoryview(b"")
+
+    def writable(self):
+        return True
+
+    def readable(self):
+        return True
+
+    def write(self, b) -> int:
+        m = memoryview(b)    # (the pickler hands large buffers over as they are)
+        self._conn.send_bytes(m)
+        return m.nbytes
+
+    def readinto(self, b) -> int:
+        if not self._buf:
+            self._buf = memoryview(self._conn.recv_bytes())   # EOFError: the sender ended
+        k = min(len(b), len(self._buf))
+        b[:k] = self._buf[:k]
+        self._buf = self._buf[k:]
+        return k
+
+
+def _produce(conn, items: Iterable, parent_pid: int):
+    """Chunk process: pickle each item into the pipe as ``("item", item)``, then ``("done",
+    None)``; an exception is sent with its traceback text, and the process ends (a closed
+    pipe means the writer stopped). An item has gone once the writer has read it, so the
+    next one is computed while the writer writes this one, and no further ahead."""
     import pickle
-    import queue
-    import threading
-    import traceback
 
     from ..processes import die_with_parent
     die_with_parent(parent_pid)
-    q: queue.Queue = queue.Queue(maxsize=depth)
-    broken = threading.Event()
-
-    def sender():
-        while True:
-            data = q.get()
-            if data is None:
-                return
-            try:
-                conn.send_bytes(data)
-            except OSError:      # the writer stopped: drain so the producer never blocks
-                broken.set()
-
-    thread = threading.Thread(target=sender, name="fastplan-send", daemon=True)
-    thread.start()
+    out = _Frames(conn)
     try:
         for item in items:
-            if broken.is_set():
-                break
-            q.put(pickle.dumps(("item", item), protocol=pickle.HIGHEST_PROTOCOL))
-        else:
-            q.put(pickle.dumps(("done", None)))
+            pickle.dump(("item", item), out, protocol=pickle.HIGHEST_PROTOCOL)
+            del item
+        payload = pickle.dumps(("done", None))
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError):     # the writer stopped
+            return
+        payload = _error(exc)
     except BaseException as exc:   # noqa: BLE001 - handed to the writer, raised there
-        tb = traceback.format_exc()
-        try:
-            payload = pickle.dumps(("error", (exc, tb)))
-        except Exception:          # noqa: BLE001 - an exception that does not pickle
-            payload = pickle.dumps(("error", (RuntimeError(f"{type(exc).__name__}: {exc}"), tb)))
-        q.put(payload)
-    q.put(None)
-    thread.join()
+        payload = _error(exc)
+    try:
+        out.write(payload)
+    except OSError:
+        pass
+
+
+def _error(exc: BaseException) -> bytes:
+    """The pickled ``("error", (exception, traceback text))`` of the exception being
+    handled (a RuntimeError naming it if it does not pickle)."""
+    import pickle
+    import traceback
+    tb = traceback.format_exc()
+    try:
+        return pickle.dumps(("error", (exc, tb)))
+    except Exception:          # noqa: BLE001 - an exception that does not pickle
+        return pickle.dumps(("error", (RuntimeError(f"{type(exc).__name__}: {exc}"), tb)))
 
 
 def _in_child(items: Iterable, start_method: str | None = None):
@@ -676,9 +703,9 @@ def _in_child(items: Iterable, start_method: str | None = None):
     chunk is computed, checked and encoded on the second core while this one is written.
 
     The child gets ``items`` by ``fork`` (it inherits them) or, with ``start_method``
-    ``"spawn"``, pickled (a :class:`Prepared` pickles); it sends each item through a pipe and
-    computes at most one item beyond the one in the pipe, so memory stays bounded. The bytes
-    written are the same as in one process (the parent writes every item in order). An
+    ``"spawn"``, pickled (a :class:`Prepared` pickles); it pickles each item into a pipe
+    and computes the next only once this one has been read, so memory stays bounded. The
+    bytes written are the same as in one process (the parent writes every item in order). An
     exception in the child is raised here at the item where it happened, with the child's
     traceback as its cause. When the consumer stops early the pipe closes and the child ends."""
     import multiprocessing as mp
@@ -694,15 +721,18 @@ def _in_child(items: Iterable, start_method: str | None = None):
             pass
     proc.start()
     send.close()
+    pipe = io.BufferedReader(_Frames(recv), 1 << 16)
     try:
         while True:
             try:
-                kind, payload = pickle.loads(recv.recv_bytes())
-            except EOFError:
+                kind, payload = pickle.load(pipe)
+            except (EOFError, pickle.UnpicklingError):
+                proc.join(5.0)
                 raise RuntimeError(f"the chunk process ended without a result (exit code "
                                    f"{proc.exitcode})") from None
             if kind == "item":
                 yield payload
+                del payload      # the writer is done with it: not kept while the next arrives
             elif kind == "error":
                 exc, tb = payload
                 raise exc from RemoteTraceback(tb)
@@ -773,6 +803,7 @@ def write_plan(path: Path, plan, chunks: Callable[[], Iterable], metadata: dict[
         for t_ns, topics, due, warnings in items:
             w.write_rows(t_ns, topics, due)
             done += int(t_ns.size)
+            del topics, due      # before the next chunk arrives, not after
             if progress is not None:
                 progress(done, n)
         if warnings:
