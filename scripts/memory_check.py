@@ -1,8 +1,8 @@
 """Peak resident memory of a long plan, measured on a child process.
 
 Plans a day of tracks (by default six 3-hour tracks of sources that transit near the zenith in
-the middle of their track, with about 1.2 h between them, 24 h in all, at 10 Hz: 864 001
-samples per topic) with ``python -m fastplan_cli plan`` in a child process and reports the
+the middle of their track, with about 1.1 h between them, 23.7 h from the first switch to
+the last termination, at 10 Hz: 854 503 samples per topic) with ``python -m fastplan_cli plan`` in a child process and reports the
 peak resident memory of its whole process tree (a long plan computes its chunks in a second
 process; see ``measure``), wall time, samples and file size. A single 24 h track is impossible (no source stays within the 40 deg zenith-angle limit
 for a day), hence the several tracks. The planner generates and writes setpoints in chunks of
