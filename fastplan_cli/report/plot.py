@@ -155,10 +155,15 @@ class Sky:
         return tuple(np.concatenate([p[i] for p in self.parts]) for i in range(4))
 
 
-class Curves:
-    """The reduction behind a figure: ``add`` each batch of a plan, then draw."""
+# The topics the figures read; /beams only for the beams view, which draws every sample.
+TOPICS = ("/feed", "/cable_robot", "/ab_rotator", "/multibeam", "/vibration", "/segments")
 
-    def __init__(self, bins: int = BINS):
+
+class Curves:
+    """The reduction behind a figure: ``add`` each batch of a plan, then draw. ``beams``:
+    keep every /beams sample (the beams view); a day's are a few tens of MB."""
+
+    def __init__(self, bins: int = BINS, beams: bool = True):
         from .info import Kept, SegmentTable
         self.feed, self.cables, self.ab = Envelope(bins), Envelope(bins), Envelope(bins)
         self.multibeam = Envelope(bins)
@@ -166,7 +171,7 @@ class Curves:
         self.vib = Envelope(bins)      # /vibration: the modelled residual oscillation
         self.vib_limit = None
         self.segments = SegmentTable()
-        self.kept = Kept(("/beams",))      # the beams' figure draws every /beams sample
+        self.kept = Kept(("/beams",) if beams else ())
         self.t0 = None
 
     def add(self, batch: dict) -> "Curves":
@@ -524,8 +529,9 @@ def plot_file(plan_path, path, what: str = "all", title: str | None = None,
     from ..output.reader import PlanStream
     _check_view(what)
     check_format(path)
-    stream = PlanStream(plan_path, progress=progress)
-    curves = Curves()
+    beams = what == "beams"
+    stream = PlanStream(plan_path, TOPICS + (("/beams",) if beams else ()), progress=progress)
+    curves = Curves(beams=beams)
     for batch in stream:
         curves.add(batch)
     draw(curves, stream.plan, path, what, title)
