@@ -174,17 +174,19 @@ def _one_second_before(iso: str) -> str:
     return t.strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
-@pytest.mark.parametrize("first,second", [
-    (("83.63 deg", "22.0 deg"), ("110.0 deg", "0.0 deg")),      # the old advice was 6 s late
-    (("60.0 deg", "50.0 deg"), ("100.0 deg", "5.0 deg")),       # also 6 s
-    (("100.0 deg", "5.0 deg"), ("60.0 deg", "50.0 deg")),
+@pytest.mark.parametrize("first,second,vibration", [
+    (("83.63 deg", "22.0 deg"), ("110.0 deg", "0.0 deg"), ""),   # the old advice was 6 s late
+    (("60.0 deg", "50.0 deg"), ("100.0 deg", "5.0 deg"), "vibration: off\n"),   # also 6 s
+    (("100.0 deg", "5.0 deg"), ("60.0 deg", "50.0 deg"), "vibration: off\n"),
 ])
-def test_the_earliest_start_is_the_earliest_whole_second(first, second):
+def test_the_earliest_start_is_the_earliest_whole_second(first, second, vibration):
     """Planning at the advice works and one second before it does not, also where the target
-    comes towards the feed (the switch shortens as the start moves later)."""
+    comes towards the feed (the switch shortens as the start moves later). The search is the
+    same for a rigid and a shaped switch; the shaped one (whose duration steps as the shaper
+    changes) is the first case, the others are rigid (a shaped advice costs 15-25 s each)."""
     def text(start):
-        return HEAD + "observations:\n" + track("a", *first, "2026-12-13T16:50:00Z", "60 s") \
-            + track("b", *second, start, "30 s")
+        return HEAD + vibration + "observations:\n" + \
+            track("a", *first, "2026-12-13T16:50:00Z", "60 s") + track("b", *second, start, "30 s")
 
     with pytest.raises(InfeasibleError) as exc:
         build_plan(request(text("2026-12-13T16:51:10Z")), Options())
