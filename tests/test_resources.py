@@ -137,9 +137,12 @@ def test_too_little_time_to_switch(tmp_path):
     assert r.exit_code == 0, r.output
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_limits_the_config_cannot_meet_cabin_tilt(tmp_path):
     """With the default optimal rule the rule's build refuses a tilt range it cannot balance
-    in, naming the range; with the fraction rule the observation that leaves it is named."""
+    in, naming the range; with the fraction rule the observation that leaves it is named.
+    Either way the one line is all the user sees: no numpy warning from the poses without an
+    equilibrium on the way (a warning raised here fails the test)."""
     cfg = config_copy(tmp_path, "max_tilt: 15 deg", "max_tilt: 1 deg")
     out = tmp_path / "p.mcap"
     r = plan(request(tmp_path), out, "--config", cfg)

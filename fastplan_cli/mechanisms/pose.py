@@ -283,17 +283,21 @@ def optimal_rotation_vectors(p: np.ndarray, model: TensionModel, max_iter: int =
             break
         ai, bi, fi, ri = a[idx], b[idx], f0[idx], radius[idx]
         fs = score_at(idx, ai[:, None] + da_k, bi[:, None] + db_k)
-        ga = (fs[:, 0] - fs[:, 1]) / (2 * d)
-        gb = (fs[:, 2] - fs[:, 3]) / (2 * d)
-        haa = (fs[:, 0] - 2 * fi + fs[:, 1]) / d**2
-        hbb = (fs[:, 2] - 2 * fi + fs[:, 3]) / d**2
-        hab = (fs[:, 4] - fs[:, 0] - fs[:, 2] + fi) / d**2
-        det = haa * hbb - hab * hab
-        newton = (haa < 0) & (det > 0) & np.isfinite(det)
-        safe = np.where(newton, det, 1.0)
-        sa = np.nan_to_num(np.where(newton, -(hbb * ga - hab * gb) / safe, ga))
-        sb = np.nan_to_num(np.where(newton, -(haa * gb - hab * ga) / safe, gb))
-        length = np.hypot(sa, sb)
+        # A pose without an equilibrium scores -inf: its differences are inf or NaN, which
+        # the Newton test and nan_to_num below turn into no step (NaN) or a step of the
+        # trust radius away from it (inf); numpy's warnings about them are no news.
+        with np.errstate(invalid="ignore", over="ignore"):
+            ga = (fs[:, 0] - fs[:, 1]) / (2 * d)
+            gb = (fs[:, 2] - fs[:, 3]) / (2 * d)
+            haa = (fs[:, 0] - 2 * fi + fs[:, 1]) / d**2
+            hbb = (fs[:, 2] - 2 * fi + fs[:, 3]) / d**2
+            hab = (fs[:, 4] - fs[:, 0] - fs[:, 2] + fi) / d**2
+            det = haa * hbb - hab * hab
+            newton = (haa < 0) & (det > 0) & np.isfinite(det)
+            safe = np.where(newton, det, 1.0)
+            sa = np.nan_to_num(np.where(newton, -(hbb * ga - hab * gb) / safe, ga))
+            sb = np.nan_to_num(np.where(newton, -(haa * gb - hab * ga) / safe, gb))
+            length = np.hypot(sa, sb)
         reach = ri / np.maximum(length, 1e-300)
         scale = np.where(length > 0, np.where(newton, np.minimum(1.0, reach), reach), 0.0)
         ca, cb = ai + scale * sa, bi + scale * sb
