@@ -258,3 +258,26 @@ def test_too_little_time_for_a_shaped_switch(tmp_path):
     msg = str(exc.value)
     assert "for a rigid cabin" in msg and "the earliest start that works is" in msg, msg
     assert exc.value.quantity == "time"
+
+
+def test_a_switch_does_not_lean_on_the_hold_after_it(tmp_path):
+    """A switch with half an hour to spare still leaves the cabin within its budget by the next
+    observation's first data on its own: undamped (the independent simulation at zeta 0) the
+    second track stays within the limit, where counting the hold's decay left tens of mm."""
+    req = tmp_path / "two.yaml"
+    req.write_text(
+        "version: 1\nrate: 1 Hz\nobservations:\n"
+        "  - name: crab\n    mode: track\n"
+        "    target: {ra: \"05h34m31.94s\", dec: \"+22d00m52.2s\"}\n"
+        "    start: 2026-12-13T16:00:00Z\n    duration: 2 min\n"
+        "  - name: b0329\n    mode: track\n"
+        "    target: {ra: \"03h32m59.37s\", dec: \"+54d34m43.6s\"}\n"
+        "    start: 2026-12-13T16:40:00Z\n    duration: 2 min\n")
+    out = tmp_path / "two.mcap"
+    run_plan(req, out, None, None, None)
+    data = read_plan(out)
+    segment = np.array(data.column("/feed", "segment"))
+    assert np.count_nonzero(segment == "hold") > 20 * 60        # the time to spare, at 1 Hz
+    undamped = observe_worst(data, frequencies(41), 0.0)
+    # (8.98 mm when the switch counted the hold's decay)
+    assert undamped["b0329"].max() <= 1.05 * LIMIT_M, undamped["b0329"].max()
