@@ -79,11 +79,6 @@ class OutputCheck:
         return [*self.plan_warnings, *self.warnings]
 
 
-def output_check(plan, config, warnings: list) -> OutputCheck:
-    """:class:`OutputCheck` of ``plan``'s setpoints against ``config``."""
-    return OutputCheck(plan, config, warnings)
-
-
 def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float | None,
              iers_file: Path | None, scene: bool = False, start_plan: Path | None = None,
              progress=None, pipeline: bool = True, planning=None) -> dict:
@@ -108,7 +103,7 @@ def run_plan(request_path: Path, out: Path, config: str | None, rate_hz: float |
     # computes them from these values alone.
     chunks = functools.partial(planner.chunks, plan, res.config, rule, planner.CHUNK_SAMPLES)
     warnings = write_plan(out, plan, chunks, plan.metadata, attachments,
-                          output_check(plan, res.config, []), geometry=res.config.geometry,
+                          OutputCheck(plan, res.config, []), geometry=res.config.geometry,
                           scene=scene, drawing=Drawing.of(res.config),
                           beams=planner.beam_sky(plan, res), progress=progress,
                           pipeline=pipeline)
@@ -139,7 +134,7 @@ def run_validate(request_path: Path, config: str | None, rate_hz: float | None,
         and not Path(sf.plan).is_absolute() else None
     plan, res = planner.build_plan(request, options, start_plan, progress=planning)
     first, n = plan.grid()
-    check = output_check(plan, res.config, [])
+    check = OutputCheck(plan, res.config, [])
     if full:
         for sp in planner.chunks(plan, res.config, res.rule):
             check(sp)

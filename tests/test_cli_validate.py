@@ -101,7 +101,7 @@ def test_validate_checks_the_pose_plan_writes(tmp_path, monkeypatch):
     assert load_config("fast").pose_rule == "optimal"
     req = short_track(tmp_path)
     seen = []
-    real = app.output_check
+    real = app.OutputCheck
 
     def spying(plan, config, warnings):
         check = real(plan, config, warnings)
@@ -111,7 +111,7 @@ def test_validate_checks_the_pose_plan_writes(tmp_path, monkeypatch):
             return check(sp)
         return both
 
-    monkeypatch.setattr(app, "output_check", spying)
+    monkeypatch.setattr(app, "OutputCheck", spying)
     app.run_validate(req, None, None, None, full=True)
     checked = seen[:]
     seen.clear()

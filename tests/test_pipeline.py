@@ -88,7 +88,7 @@ def test_what_the_chunk_process_computes_pickles(request_file):
     plan, res = planner.build_plan(read_request(request_file), planner.Options())
     job = mcap_io.Prepared(plan, functools.partial(planner.chunks, plan, res.config, res.rule,
                                                    97),
-                           app.output_check(plan, res.config, []), res.config.geometry, False,
+                           app.OutputCheck(plan, res.config, []), res.config.geometry, False,
                            plan.metadata)
     back = pickle.loads(pickle.dumps(job))
     for x, y in zip(job, back, strict=True):
@@ -109,7 +109,7 @@ def test_a_limit_failing_in_a_spawned_chunk_process(request_file, tmp_path, monk
                                                     small_chunks):
     """The check carried to a spawned child raises there, and the error arrives here with
     its fields; nothing is left behind."""
-    monkeypatch.setattr(app, "output_check", Strict)
+    monkeypatch.setattr(app, "OutputCheck", Strict)
     out = tmp_path / "fail.mcap"
     with pytest.raises(InfeasibleError) as info:
         _plan(request_file, out, monkeypatch, pipeline=True, start_method="spawn")

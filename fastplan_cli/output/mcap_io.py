@@ -587,39 +587,35 @@ class Prepared:
     beams: Any = None
 
     def __iter__(self):
-        return _prepared(self)
-
-
-def _prepared(job: Prepared):
-    """:meth:`Prepared.__iter__`. A new warning is logged on ``/log`` at its instant (its
-    ``t_ns``, else the chunk's first sample)."""
-    from . import foxglove
-    plan, check = job.plan, job.check
-    timed = _timed(plan, job.metadata, job.drawing)
-    first, n = plan.grid()
-    ends = (first, first + (n - 1) * plan.period_ns)
-    k = 0
-    warnings: list = []
-    for sp in job.chunks():
-        seen = len(warnings)
-        if check is not None:
-            warnings = list(check(sp) or ())
-        due = []
-        for w in warnings[seen:]:
-            t = getattr(w, "t_ns", int(sp.t_ns[0]))
-            due.append((t, foxglove.LOG_TOPIC,
-                        foxglove.encode_log(t, foxglove.WARNING, "checks", str(w))))
-        last = int(sp.t_ns[-1])
-        while k < len(timed) and timed[k][0] <= last:
-            due.append(timed[k])
-            k += 1
-        if job.geometry is not None:
-            due += frame_messages(sp, job.geometry, job.scene, ends, job.beams)
-        due += vibration_messages(sp)
-        yield sp.t_ns, encode_setpoints(sp), due, [str(w) for w in warnings]
-        del sp, due          # not kept while the next chunk is computed
-    warnings = [str(w) for w in warnings]
-    yield np.zeros(0, dtype=np.int64), [], timed[k:] + [_end_log(plan, warnings)], warnings
+        """A new warning is logged on ``/log`` at its instant (its ``t_ns``, else the chunk's
+        first sample)."""
+        from . import foxglove
+        plan, check = self.plan, self.check
+        timed = _timed(plan, self.metadata, self.drawing)
+        first, n = plan.grid()
+        ends = (first, first + (n - 1) * plan.period_ns)
+        k = 0
+        warnings: list = []
+        for sp in self.chunks():
+            seen = len(warnings)
+            if check is not None:
+                warnings = list(check(sp) or ())
+            due = []
+            for w in warnings[seen:]:
+                t = getattr(w, "t_ns", int(sp.t_ns[0]))
+                due.append((t, foxglove.LOG_TOPIC,
+                            foxglove.encode_log(t, foxglove.WARNING, "checks", str(w))))
+            last = int(sp.t_ns[-1])
+            while k < len(timed) and timed[k][0] <= last:
+                due.append(timed[k])
+                k += 1
+            if self.geometry is not None:
+                due += frame_messages(sp, self.geometry, self.scene, ends, self.beams)
+            due += vibration_messages(sp)
+            yield sp.t_ns, encode_setpoints(sp), due, [str(w) for w in warnings]
+            del sp, due          # not kept while the next chunk is computed
+        warnings = [str(w) for w in warnings]
+        yield np.zeros(0, dtype=np.int64), [], timed[k:] + [_end_log(plan, warnings)], warnings
 
 
 class RemoteTraceback(Exception):

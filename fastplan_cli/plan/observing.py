@@ -642,7 +642,7 @@ def _change_excess(ctx: _Ctx, known, since_s: float, piece_s: float, later: int)
         P = piece_s + Tt
         at_next = vib.decay(known.z, Tt) + z
         worst = ratio(at_next, since_s + Tt)
-        for sign in LATER_SIGNS if later > 0 else ():
+        for sign in LATER_SIGNS:
             state = at_next
             for k in range(1, later + 1):
                 state = vib.decay(state, P) + sign ** k * z
