@@ -82,3 +82,39 @@ def test_the_stretch_search_finds_the_smallest_duration(power):
     assert steps <= max(2, plain + 1)
     if power < 1:
         assert steps < plain / 2
+
+
+def _exact(tailor: bool):
+    """choose() on a segment whose shaped state is exactly the shaper's factor times the rigid
+    one (what convolution does to a profile ending at rest), the rigid residual falling from
+    the band's low end to its top as a long move's does; returns the chosen candidate."""
+    model = vibration.Model.build(0.12, 0.2, 0.004, 1e-3)
+    f = model.band.f_hz
+    z0 = np.zeros((f.size, 3), dtype=complex)
+    z0[:, 0] = 0.05 * np.exp(-((f - 0.12) / 0.025) ** 2) * np.exp(2j * math.pi * f)
+    allowed = np.full(f.size, 0.5 * model.limit)
+
+    def excess(T, z):
+        return vibration.worst_ratio(model.residual(z), allowed)
+
+    def build(cand):
+        def finish():
+            z = model.shaper(cand).factor(model.band.s)[:, None] * z0
+            return _segment(10.0 + cand.duration_s), vibration.Trace(
+                np.array([0.0, 1.0]), np.zeros((2, 3)), z=z)
+        return vibration.Built(None, finish)
+
+    rigid = vibration.Trace(np.array([0.0, 10.0]), np.zeros((2, 3)), z=z0)
+    return vibration.choose(model, (_segment(10.0), rigid, None), build, excess,
+                            tailor=tailor)[0]
+
+
+def test_a_tailored_shaper_is_chosen_where_it_is_shorter():
+    family, own = _exact(False), _exact(True)
+    assert family.candidate.impulses is None and own.candidate.impulses is not None
+    # both meet the budget; the tailored one sooner (the family attenuates the whole band)
+    for got in (family, own):
+        assert vibration.worst_ratio(vibration.Model.build(0.12, 0.2, 0.004, 1e-3).residual(
+            got.z), np.full(241, 0.5 * 0.95e-3)) <= 1.0
+    assert own.candidate.duration_s < family.candidate.duration_s - 1.0, \
+        (own.candidate.duration_s, family.candidate.duration_s)

@@ -99,6 +99,20 @@ def test_alike_changes_of_a_map_take_identical_durations(name, example_build):
     assert _alike_durations_equal(plan.segments, res.config.focal_surface_radius) >= 1
 
 
+def test_on_off_changes_fit_fasts_thirty_seconds(example_build, example_data):
+    # FAST's OnOff allows 30 s for a change. The family's shapers take 32.4 s for this one
+    # (rigid 20.9 s); a shaper tailored to its residual, which lies at the band's low end,
+    # needs less. The cabin stays within the limit (simulated on the written file).
+    plan, _ = example_build("onoff")
+    changes = _changes(plan.segments)
+    assert len(changes) == 3
+    for seg in changes:
+        assert seg.info["limited_by"] == "vibration"
+        assert seg.info["rigid_s"] + 5.0 < seg.duration_s <= 30.0, seg.duration_s
+    assert observe_worst(example_data("onoff"), frequencies(41))["3c147-onoff"].max() \
+        <= LIMIT_M
+
+
 ZIGZAG = ("observations:\n  - name: map\n    mode: otf\n"
           '    target: {ra: "05h34m31.94s", dec: "+22d00m52.2s"}\n'
           "    start: 2026-12-13T16:00:00Z\n"

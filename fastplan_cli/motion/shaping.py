@@ -17,7 +17,8 @@ Shapers here are series of zero-vibration (ZV) shapers whose zeros sit at the Ch
 the band (:func:`spread`): that placement is the minimax one (log |factor| is a sum of
 log |cos|, which near each zero behaves like a polynomial factor), and measured within 0.2-1.5 s of
 the shortest positive shaper a linear programme finds for the same attenuation (docs/design.md,
-"Vibration").
+"Vibration"). Where a profile's residual is uneven over the band, :func:`tailored` finds that
+programme's shaper for the profile itself (motion/game.py).
 """
 
 from __future__ import annotations
@@ -153,6 +154,35 @@ def spread_factor(n: int, lo_hz: float, hi_hz: float, zeta: float, scale: float,
         out = out * (np.exp(s * half) + k) / (1.0 + k)
     return out
 
+
+
+TAILOR_STEP_S = 0.1        # tailored shapers: impulse times on this grid
+TAILOR_DIRECTIONS = 8      # ... each frequency's |factor| bounded by this many half-planes
+
+
+def tailored(s: np.ndarray, weight: np.ndarray, duration_s: float,
+             step_s: float = TAILOR_STEP_S) -> tuple[Shaper, float]:
+    """The positive shaper of at most ``duration_s`` (impulses on a grid of about ``step_s``
+    over it) that minimises ``max_f weight[f] |factor(s[f])|``, the
+    residual a profile whose free oscillation has amplitude ``weight`` at pole ``s`` is left
+    with: a matrix game (motion/game.py) over TAILOR_DIRECTIONS half-planes of each
+    frequency's factor, whose value bounds ``weight |factor|`` from below by at most
+    ``cos(pi / TAILOR_DIRECTIONS)``. Returns the shaper and the weighted maximum it reaches
+    on ``s``. Shaped to a profile's own residual (small where its spectrum has zeros) this is
+    shorter than a shaper for the band's worst frequency."""
+    from fastplan_cli.motion import game
+    n = max(1, math.ceil(duration_s / step_s - 1e-9))
+    t = np.linspace(0.0, duration_s, n + 1)
+    E = weight[:, None] * np.exp(np.asarray(s)[:, None] * (duration_s - t[None, :]))
+    theta = np.arange(TAILOR_DIRECTIONS) * (2.0 * math.pi / TAILOR_DIRECTIONS)
+    G = (np.exp(-1j * theta)[:, None, None] * E[None]).real.reshape(-1, t.size)
+    _, a = game.solve(G)
+    keep = a > 1e-12 * a.max()
+    times, amp = t[keep] - t[keep][0], a[keep]      # (no empty impulses at either end)
+    for arr in (times, amp):
+        arr.setflags(write=False)
+    S = Shaper(times, amp / amp.sum())
+    return S, float(np.max(weight * np.abs(S.factor(s))))
 
 # --------------------------------------------------------------------------------------------
 # Convolution of a profile

@@ -711,7 +711,8 @@ def _shape_change(ctx: _Ctx, known, a, target, tr, T: float, who: str, lim, kind
 
     rigid = segment(tr, T)
     chosen = vibration.choose(vib, (rigid, traced(rigid, tr, T), None), build, excess,
-                              like[1] if like is not None else None, stall)[0]
+                              like[1] if like is not None else None, stall,
+                              tailor=ctx.obs.mode == "onoff")[0]
     if chosen.candidate.n == 0:
         return T, None, who, (tr.beta, (1.0, 1.0))
     if tr.shape is not None:

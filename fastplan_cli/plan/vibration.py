@@ -60,16 +60,27 @@ MISS_CAP = 4.0             # choose: largest correction of the predictions by a 
 STALL_AFTER = 3
 STALL_GAIN = 0.03
 SCALES = tuple(1.0 + 0.05 * k for k in range(11))    # shorter variants of each (1.0-1.5)
+# Tailored shapers (:func:`tailored`): designed on every 8th frequency of the band (31 of 241),
+# weighted by the rigid segment's residual (at least TAILOR_FLOOR of its peak), at most
+# TAILOR_MAX_S long (about MAX_ZV stages); the shortest predicted to meet the budget is
+# offered with some longer ones, TAILOR_NEXT_S more.
+TAILOR_EVERY = 8
+TAILOR_FLOOR = 1e-3
+TAILOR_MAX_S = 26.0
+TAILOR_NEXT_S = (0.25, 0.5, 1.0)
 
 
 @dataclass(frozen=True)
 class Candidate:
-    """A shaper to choose: ``n`` ZV stages (0: none) with zeros at the band's Chebyshev nodes
-    times ``scale`` (:func:`fastplan_cli.motion.shaping.spread`), lasting ``duration_s``."""
+    """A shaper to choose, lasting ``duration_s``: ``n`` ZV stages (0: none) with zeros at the
+    band's Chebyshev nodes times ``scale`` (:func:`fastplan_cli.motion.shaping.spread`), or,
+    with ``impulses`` (times, amplitudes), a shaper tailored to one segment's own residual
+    (:func:`tailored`; ``n`` its number of impulses less one)."""
 
     duration_s: float
     n: int
     scale: float
+    impulses: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
 
 @dataclass(frozen=True)
@@ -106,6 +117,11 @@ class Model:
         return MARGIN * self.max_residual
 
     def shaper(self, c: Candidate) -> shaping.Shaper:
+        if c.impulses is not None:
+            t, amp = (np.array(x) for x in c.impulses)
+            for arr in (t, amp):
+                arr.setflags(write=False)
+            return shaping.Shaper(t, amp)
         return shaping.spread(c.n, self.lo_hz, self.hi_hz, self.zeta, c.scale)
 
     def decay(self, z: np.ndarray, dt_s) -> np.ndarray:
@@ -316,7 +332,8 @@ def _predicted(model: Model, z0: np.ndarray, r0: np.ndarray | None, built: Built
 def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
            build: Callable[[Candidate], Built | None],
            excess: Callable[[float, np.ndarray], float],
-           hint: Candidate | None = None, stall: bool = False) -> tuple[Shaped, Shaped]:
+           hint: Candidate | None = None, stall: bool = False, tailor: bool = False
+           ) -> tuple[Shaped, Shaped]:
     """The shortest shaping of a segment that meets its budget, and the rigid segment.
 
     ``rigid``: the segment as planned for a rigid cabin, its trace and dominant profile;
@@ -330,7 +347,12 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     try first (what an alike segment before took), kept if it meets the budget. Raises
     NoShaper when none meets the budget, or, with ``stall`` (the caller has a gentler motion
     to try next), once the last STALL_AFTER judged bring the best excess down by less than
-    STALL_GAIN (stronger shapers would not remove what is left)."""
+    STALL_GAIN (stronger shapers would not remove what is left). ``tailor``: shapers tailored
+    to the rigid segment's own residual (:func:`tailored`) are candidates too. The caller
+    asks for them where their prediction holds: an on/off change, whose rigid part shaping
+    barely changes. (A start's rigid part is sped up most by the family's many small
+    impulses, and a map transition's deviation is planned again for the shaper's lag, which
+    changes its spectrum: tailored shapers there missed their predictions by 2-4.7 times.)"""
     seg0, tr0, p0 = rigid
     z0 = contribution(tr0, model)
     first = Shaped(seg0, replace(tr0, z=z0), z0, model.candidates[0])
@@ -369,17 +391,26 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     # out (the factor misses what else changes with it, e.g. a transition's deviation).
     durations = np.array([c.duration_s for c in model.candidates[1:]])
     guesses = excess(seg0.duration_s + durations, model.factors[1:, :, None] * z0[None])
-    miss = 1.0
-    tried: list[float] = []     # the excess of each candidate judged on its trace, in order
-    for cand, f, guess in zip(model.candidates[1:], model.factors[1:], guesses):
-        if guess * miss > 1.0 or cand == hint:
+    # With ``tailor``, beside the family shapers tailored to this segment's own residual, in
+    # duration order.
+    ordered = sorted([*zip(model.candidates[1:], model.factors[1:], guesses),
+                      *(tailored(model, z0, seg0.duration_s, excess) if tailor else ())],
+                     key=lambda k: k[0].duration_s)
+    # How much worse than predicted each kind turned out: a tailored shaper is fitted to the
+    # rigid segment's spectrum and misses by more where the shaped one's differs (its rigid
+    # part sped up), which says nothing of the family's.
+    miss = {False: 1.0, True: 1.0}
+    tried: list[float] = []     # the excess of each family candidate judged on its trace
+    for cand, f, guess in ordered:
+        own = cand.impulses is not None
+        if guess * miss[own] > 1.0 or cand == hint:
             continue
         b = build(cand)
         if b is None:
             continue
         T = b.profile.duration if b.profile is not None else seg0.duration_s + cand.duration_s
-        if excess(T, _predicted(model, z0, r0, b, f)) * (miss if b.profile is None else 1.0) \
-                > 1.0:
+        if excess(T, _predicted(model, z0, r0, b, f)) * \
+                (miss[own] if b.profile is None else 1.0) > 1.0:
             continue
         got = judged(b, cand)
         if got is None:
@@ -389,16 +420,57 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
             best = got
         if e <= 1.0:
             return got[1], first
+        if guess > 0:
+            # (capped: a part shaping cannot remove must not rule out every stronger shaper)
+            miss[own] = min(MISS_CAP, max(miss[own], e / guess))
+        if own:             # (alike ones, not stronger: they say nothing of a stall)
+            continue
         tried.append(e)
         if stall and len(tried) > STALL_AFTER and \
                 min(tried[-STALL_AFTER:]) > (1.0 - STALL_GAIN) * min(tried[:-STALL_AFTER]):
             break
-        if guess > 0:
-            # (capped: a part shaping cannot remove must not rule out every stronger shaper)
-            miss = min(MISS_CAP, max(miss, e / guess))
     worst = best[0] if best else e0
     raise NoShaper(f"no shaper of up to {MAX_ZV} ZV stages keeps the modelled residual within "
                    f"its budget (the closest reaches {worst:.3g} times it)")
+
+
+def tailored(model: Model, z0: np.ndarray, rigid_s: float,
+             excess: Callable[[float, np.ndarray], float]) -> list[tuple]:
+    """Shapers designed for one segment (motion/shaping.tailored): the shortest positive
+    shaper, impulses on a TAILOR_STEP_S grid, that minimises the residual the rigid segment's
+    state ``z0`` would be left with, frequency by frequency (a rigid profile's own spectrum
+    leaves most of its residual at some frequencies of the band and little at others; the
+    family attenuates the whole band alike), designed on every TAILOR_EVERY-th frequency of the
+    band with weights of at least TAILOR_FLOOR of the peak. Returns (candidate, factor over
+    the band, predicted excess) for the shortest whose prediction meets the budget (the
+    prediction falls with the duration: found by bisection on the grid) and TAILOR_NEXT_S
+    longer ones, none beyond TAILOR_MAX_S; none if even that one's prediction misses."""
+    w = model.residual(z0)
+    top = float(w.max())
+    if not top > 0.0:
+        return []
+    w = np.maximum(w / top, TAILOR_FLOOR)[::TAILOR_EVERY]
+    s = model.band.s[::TAILOR_EVERY]
+    made: dict[int, tuple] = {}
+
+    def design(k: int) -> tuple:
+        if k not in made:
+            S = shaping.tailored(s, w, k * shaping.TAILOR_STEP_S)[0]
+            f = S.factor(model.band.s)
+            cand = Candidate(S.duration, S.t.size - 1, 1.0,
+                             (tuple(S.t.tolist()), tuple(S.amp.tolist())))
+            made[k] = (cand, f, float(excess(rigid_s + S.duration, f[:, None] * z0)))
+        return made[k]
+
+    last = round(TAILOR_MAX_S / shaping.TAILOR_STEP_S)
+    if design(last)[2] > 1.0:
+        return []
+    lo, hi = 0, last                   # design(hi) is predicted to meet the budget
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if design(mid)[2] <= 1.0 else (mid, hi)
+    ks = [hi] + [hi + round(d / shaping.TAILOR_STEP_S) for d in TAILOR_NEXT_S]
+    return [design(k) for k in ks if k <= last]
 
 
 class NoShaper(ValueError):
