@@ -84,14 +84,20 @@ def test_the_stretch_search_finds_the_smallest_duration(power):
         assert steps < plain / 2
 
 
-def _exact(tailor: bool):
+def _exact(tailor: bool, moved: bool = False, built: list | None = None):
     """choose() on a segment whose shaped state is exactly the shaper's factor times the rigid
     one (what convolution does to a profile ending at rest), the rigid residual falling from
-    the band's low end to its top as a long move's does; returns the chosen candidate."""
+    the band's low end to its top as a long move's does; returns the chosen candidate. With
+    ``moved`` the shaped segments' rigid part is not the rigid segment: it has a lobe at the
+    band's top that the rigid one lacks (as a change's deviation planned again for a shaper's
+    lag has). ``built``: collects the candidates judged."""
     model = vibration.Model.build(0.12, 0.2, 0.004, 1e-3)
     f = model.band.f_hz
     z0 = np.zeros((f.size, 3), dtype=complex)
     z0[:, 0] = 0.05 * np.exp(-((f - 0.12) / 0.025) ** 2) * np.exp(2j * math.pi * f)
+    z1 = z0.copy()
+    if moved:
+        z1[:, 1] = 0.01 * np.exp(-((f - 0.19) / 0.01) ** 2)
     allowed = np.full(f.size, 0.5 * model.limit)
 
     def excess(T, z):
@@ -99,7 +105,9 @@ def _exact(tailor: bool):
 
     def build(cand):
         def finish():
-            z = model.shaper(cand).factor(model.band.s)[:, None] * z0
+            if built is not None:
+                built.append(cand)
+            z = model.shaper(cand).factor(model.band.s)[:, None] * z1
             return _segment(10.0 + cand.duration_s), vibration.Trace(
                 np.array([0.0, 1.0]), np.zeros((2, 3)), z=z)
         return vibration.Built(None, finish)
@@ -118,3 +126,26 @@ def test_a_tailored_shaper_is_chosen_where_it_is_shorter():
             got.z), np.full(241, 0.5 * 0.95e-3)) <= 1.0
     assert own.candidate.duration_s < family.candidate.duration_s - 1.0, \
         (own.candidate.duration_s, family.candidate.duration_s)
+
+
+def test_a_game_that_fails_leaves_the_family(monkeypatch):
+    from fastplan_cli.errors import MotionError
+    from fastplan_cli.motion import game
+
+    def out_of_pivots(G, max_pivots=None):
+        raise MotionError("game: no optimum after 0 pivots", quantity="pivots", value=0)
+    monkeypatch.setattr(game, "solve", out_of_pivots)
+    assert _exact(True).candidate == _exact(False).candidate
+
+
+def test_a_tailored_shaper_that_misses_is_tailored_again_to_what_it_shaped():
+    judged = []
+    own = _exact(True, moved=True, built=judged)
+    family = _exact(False, moved=True)
+    # the first tailored candidate, fitted to the rigid state, misses the lobe it never saw;
+    # the next ones are fitted to the state its miss shows, and one of them meets the budget
+    first = next(c for c in judged if c.impulses is not None)
+    assert first != own.candidate and own.candidate.impulses is not None
+    assert own.candidate.duration_s < family.candidate.duration_s
+    model = vibration.Model.build(0.12, 0.2, 0.004, 1e-3)
+    assert vibration.worst_ratio(model.residual(own.z), np.full(241, 0.5 * model.limit)) <= 1

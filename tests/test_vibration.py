@@ -113,6 +113,28 @@ def test_on_off_changes_fit_fasts_thirty_seconds(example_build, example_data):
         <= LIMIT_M
 
 
+ONOFF_20 = ("observations:\n  - name: onoff\n    mode: OnOff\n"
+            '    target: {ra: "05h42m36.1s", dec: "+49d51m07s"}\n'
+            "    off: {ra_offset: 20 arcmin, dec_offset: 0 arcmin}\n"
+            "    start: 2026-12-13T15:00:00Z\n"
+            "    on_time: 30 s\n    off_time: 30 s\n    cycles: 2\n")
+
+
+def test_a_tailored_change_that_misses_is_tailored_again(tmp_path):
+    # 20 arcmin: the shaper tailored to the rigid change misses its budget twice over (the
+    # deviation, planned again for the shaper's lag, has a lobe at the band's top that the
+    # rigid change lacks); tailored again to what it shaped, the change takes 25.7 s, where
+    # the family's shapers take 28.9 s.
+    data = read_plan(_plan(tmp_path, ONOFF_20))
+    segs = _vibration(data)["segments"]
+    obs = [i for i, v in enumerate(segs) if v["kind"] == "observe"]
+    changes = [v for v in segs[obs[0] + 1:obs[-1]] if v["kind"] != "observe"]
+    assert len(changes) == 3
+    for v in changes:
+        assert v["rigid_s"] + 5.0 < v["duration_s"] <= 26.5, v["duration_s"]
+    assert observe_worst(data, frequencies(41))["onoff"].max() <= LIMIT_M
+
+
 ZIGZAG = ("observations:\n  - name: map\n    mode: otf\n"
           '    target: {ra: "05h34m31.94s", dec: "+22d00m52.2s"}\n'
           "    start: 2026-12-13T16:00:00Z\n"

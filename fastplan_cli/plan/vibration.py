@@ -32,6 +32,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .._arrays import unique, unique_inverse
+from ..errors import MotionError
 from ..motion import shaping
 from ..motion.profile import Profile
 from ..mechanisms.states import mechanism_states
@@ -68,6 +69,8 @@ TAILOR_EVERY = 8
 TAILOR_FLOOR = 1e-3
 TAILOR_MAX_S = 26.0
 TAILOR_NEXT_S = (0.25, 0.5, 1.0)
+RETAILOR = 2               # choose: tailor again at most this often, to the state a miss shows
+UNSHAPE_MIN = 0.05         # ... divided by the factor where it is at least this of its peak
 
 
 @dataclass(frozen=True)
@@ -348,11 +351,13 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     NoShaper when none meets the budget, or, with ``stall`` (the caller has a gentler motion
     to try next), once the last STALL_AFTER judged bring the best excess down by less than
     STALL_GAIN (stronger shapers would not remove what is left). ``tailor``: shapers tailored
-    to the rigid segment's own residual (:func:`tailored`) are candidates too. The caller
-    asks for them where their prediction holds: an on/off change, whose rigid part shaping
-    barely changes. (A start's rigid part is sped up most by the family's many small
-    impulses, and a map transition's deviation is planned again for the shaper's lag, which
-    changes its spectrum: tailored shapers there missed their predictions by 2-4.7 times.)"""
+    to the rigid segment's own residual (:func:`tailored`) are candidates too, and one that
+    misses its budget is followed, RETAILOR times at most, by ones tailored to the rigid state
+    its miss shows (:func:`_unshaped`). The caller asks for them for on/off changes, where
+    they are shorter. (A start's rigid part is sped up most by the family's many small
+    impulses, and a map transition's deviation, planned again for the shaper's lag, changes
+    so much that tailored shapers there missed their predictions by 2-4.7 times, and ended
+    later than the family's when tailored again.)"""
     seg0, tr0, p0 = rigid
     z0 = contribution(tr0, model)
     first = Shaped(seg0, replace(tr0, z=z0), z0, model.candidates[0])
@@ -392,16 +397,21 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     durations = np.array([c.duration_s for c in model.candidates[1:]])
     guesses = excess(seg0.duration_s + durations, model.factors[1:, :, None] * z0[None])
     # With ``tailor``, beside the family shapers tailored to this segment's own residual, in
-    # duration order.
-    ordered = sorted([*zip(model.candidates[1:], model.factors[1:], guesses),
-                      *(tailored(model, z0, seg0.duration_s, excess) if tailor else ())],
-                     key=lambda k: k[0].duration_s)
+    # duration order; each entry (candidate, factor, guess, the rigid state it shapes).
+    queue = sorted([*((c, f, g, z0) for c, f, g in zip(model.candidates[1:], model.factors[1:],
+                                                       guesses)),
+                    *((c, f, g, z0) for c, f, g in (tailored(model, z0, seg0.duration_s, excess)
+                                                    if tailor else ()))],
+                   key=lambda k: k[0].duration_s)
     # How much worse than predicted each kind turned out: a tailored shaper is fitted to the
     # rigid segment's spectrum and misses by more where the shaped one's differs (its rigid
     # part sped up), which says nothing of the family's.
     miss = {False: 1.0, True: 1.0}
     tried: list[float] = []     # the excess of each family candidate judged on its trace
-    for cand, f, guess in ordered:
+    rounds, k = 0, 0
+    while k < len(queue):
+        cand, f, guess, base = queue[k]
+        k += 1
         own = cand.impulses is not None
         if guess * miss[own] > 1.0 or cand == hint:
             continue
@@ -409,7 +419,7 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
         if b is None:
             continue
         T = b.profile.duration if b.profile is not None else seg0.duration_s + cand.duration_s
-        if excess(T, _predicted(model, z0, r0, b, f)) * \
+        if excess(T, _predicted(model, base, r0, b, f)) * \
                 (miss[own] if b.profile is None else 1.0) > 1.0:
             continue
         got = judged(b, cand)
@@ -420,6 +430,16 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
             best = got
         if e <= 1.0:
             return got[1], first
+        if own and rounds < RETAILOR:
+            # Tailor again, to the rigid part this shaper turned out to convolve (a change's
+            # deviation is planned again for the shaper's lag, which moves its spectrum).
+            rounds += 1
+            est = _unshaped(model, got[1].z, f, base)
+            rest = [q for q in queue[k:] if q[0].impulses is None]
+            rest += [(c, f_, g, est) for c, f_, g in
+                     tailored(model, est, seg0.duration_s, excess)]
+            queue = queue[:k] + sorted(rest, key=lambda q: q[0].duration_s)
+            continue
         if guess > 0:
             # (capped: a part shaping cannot remove must not rule out every stronger shaper)
             miss[own] = min(MISS_CAP, max(miss[own], e / guess))
@@ -432,6 +452,21 @@ def choose(model: Model, rigid: tuple[Segment, Trace, Profile | None],
     worst = best[0] if best else e0
     raise NoShaper(f"no shaper of up to {MAX_ZV} ZV stages keeps the modelled residual within "
                    f"its budget (the closest reaches {worst:.3g} times it)")
+
+
+def _unshaped(model: Model, z: np.ndarray, f: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """The rigid state a shaped one ``z`` was made from, were it the shaper's factor ``f``
+    times it: ``z / f`` where ``|f|`` is at least UNSHAPE_MIN of its peak; where the shaper
+    nearly nulls a frequency, the state ``base`` it was designed for, scaled up to explain
+    what is left there."""
+    mag = np.abs(f)
+    ok = mag >= UNSHAPE_MIN * mag.max()
+    est = np.where(ok[:, None], z / np.where(ok, f, 1.0)[:, None], base)
+    have = model.residual(base)
+    need = model.residual(z) / (UNSHAPE_MIN * mag.max())
+    scale = np.where(~ok & (have > 0), np.maximum(1.0, need / np.where(have > 0, have, 1.0)),
+                     1.0)
+    return est * scale[:, None]
 
 
 def tailored(model: Model, z0: np.ndarray, rigid_s: float,
@@ -463,14 +498,17 @@ def tailored(model: Model, z0: np.ndarray, rigid_s: float,
         return made[k]
 
     last = round(TAILOR_MAX_S / shaping.TAILOR_STEP_S)
-    if design(last)[2] > 1.0:
+    try:
+        if design(last)[2] > 1.0:
+            return []
+        lo, hi = 0, last                   # design(hi) is predicted to meet the budget
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lo, hi = (lo, mid) if design(mid)[2] <= 1.0 else (mid, hi)
+        ks = [hi] + [hi + round(d / shaping.TAILOR_STEP_S) for d in TAILOR_NEXT_S]
+        return [design(k) for k in ks if k <= last]
+    except MotionError:            # a game out of pivots (not seen): the family alone
         return []
-    lo, hi = 0, last                   # design(hi) is predicted to meet the budget
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        lo, hi = (lo, mid) if design(mid)[2] <= 1.0 else (mid, hi)
-    ks = [hi] + [hi + round(d / shaping.TAILOR_STEP_S) for d in TAILOR_NEXT_S]
-    return [design(k) for k in ks if k <= last]
 
 
 class NoShaper(ValueError):
