@@ -8,6 +8,7 @@ import os
 import random
 import struct
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -244,3 +245,36 @@ def test_json_times_also_as_sec_nsec(plan):
         assert t["sec"] * 10**9 + t["nsec"] == seg["start_ns"] and 0 <= t["nsec"] < 10**9
     sp = data["span"]
     assert sp["end_time"]["sec"] * 10**9 + sp["end_time"]["nsec"] == sp["end_ns"]
+
+
+@pytest.mark.parametrize("name", ["basketweave", "drift", "crab-track"])
+def test_info_keeps_only_the_beams_its_coverage_reads(name, example_plan, monkeypatch):
+    # The request attachment, read first through the summary, names the maps and drifts:
+    # only their observing /beams samples are kept (a plan of tracks keeps none), and the
+    # summary is the one of the whole plan in memory.
+    path = example_plan(name)
+    kept = []
+    add = info.Kept.add
+
+    def spy(self, batch):
+        add(self, batch)
+        kept[:] = [sum(t.count for t in parts) for parts in self.parts.values()]
+    monkeypatch.setattr(info.Kept, "add", spy)
+    streamed = info.summarise(path)
+    whole = read_plan(path)
+    beams = whole.topics["/beams"]
+    maps = {o["observation"] for o in streamed["coverage"]["maps"]}
+    want = int(np.sum((beams.columns["segment"] == "observe")
+                      & np.isin(beams.columns["observation"], list(maps))))
+    assert kept == [want] and (want > 0) == (name != "crab-track")
+    assert want < beams.count
+    monkeypatch.setattr(info.Kept, "add", add)
+    assert json.dumps(streamed, sort_keys=True, default=str) == \
+        json.dumps(info.summary(whole), sort_keys=True, default=str)
+
+
+def test_an_attachment_is_read_through_the_summary(plan):
+    assert reader.read_attachment(plan, "request.yaml") == \
+        read_plan(plan).attachments["request.yaml"]
+    assert reader.read_attachment(plan, "no such") is None
+    assert reader.read_attachment(Path(plan).with_name("missing.mcap"), "request.yaml") is None

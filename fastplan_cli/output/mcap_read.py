@@ -24,8 +24,8 @@ from ..files import display
 
 MAGIC = b"\x89MCAP0\r\n"
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-CHUNK_INDEX, ATTACHMENT, STATISTICS, METADATA, METADATA_INDEX, DATA_END = \
-    0x08, 0x09, 0x0B, 0x0C, 0x0D, 0x0F
+CHUNK_INDEX, ATTACHMENT, ATTACHMENT_INDEX, STATISTICS, METADATA, METADATA_INDEX, DATA_END = \
+    0x08, 0x09, 0x0A, 0x0B, 0x0C, 0x0D, 0x0F
 FOOTER_BYTES = 1 + 8 + 8 + 8 + 4
 # A chunk's stated uncompressed size above this is refused before decompressing (the writer's
 # chunks are 1 MiB): a corrupt size must not allocate gigabytes.

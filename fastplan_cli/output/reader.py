@@ -342,8 +342,9 @@ def read_plan(path: Path | str, require=PLAN_TOPICS) -> PlanFile:
     return PlanFile(p.path, p.library, topics, p.metadata, p.attachments, p.schemas, p.counts)
 
 
-def _summary(f):
-    """(channels by id, chunk indexes, metadata indexes) from the file's summary section."""
+def _summary(f, attachments: list | None = None):
+    """(channels by id, chunk indexes, metadata indexes) from the file's summary section; with
+    ``attachments``, the attachment indexes (name, offset, length) are appended to it."""
     size = R.file_size(f)
     channels, chunks, metas = {}, [], []
     for op, body in R.summary_records(f, size):
@@ -356,7 +357,28 @@ def _summary(f):
             c = R.Body(body)
             offset, length = c.u("<QQ")
             metas.append((c.string(), offset, length))
+        elif op == R.ATTACHMENT_INDEX and attachments is not None:
+            c = R.Body(body)
+            offset, length, _log, _create, _size = c.u("<QQQQQ")
+            attachments.append((c.string(), offset, length))
     return size, channels, chunks, metas
+
+
+def read_attachment(path: Path | str, name: str) -> bytes | None:
+    """The data of attachment ``name`` (its CRC checked), found through the file's summary
+    without reading the messages; None if the file is missing, unreadable, has no summary or
+    no such attachment."""
+    try:
+        with R.open_regular(path) as f:
+            index: list = []
+            size = _summary(f, index)[0]
+            for got, offset, length in index:
+                if got == name:
+                    body = R.read_record_at(f, size, offset, length, R.ATTACHMENT)
+                    return R.attachment_record(body)[1]
+    except (UsageError, R.McapFormatError, OSError, ValueError):
+        return None
+    return None
 
 
 def read_metadata(path: Path | str) -> dict | None:

@@ -34,9 +34,13 @@ def beam_columns(topic) -> tuple[tuple, np.ndarray, np.ndarray]:
 def requested_observations(plan) -> dict:
     """Observation name -> the request's Observation, from the ``request.yaml`` attachment
     (empty when it is missing or no longer parses)."""
+    return observations_of(plan.attachments.get("request.yaml"))
+
+
+def observations_of(data: bytes | None) -> dict:
+    """:func:`requested_observations` of a ``request.yaml`` attachment's bytes."""
     from ..errors import FastplanError
     from ..input.request import parse_request
-    data = plan.attachments.get("request.yaml")
     if data is None:
         return {}
     try:

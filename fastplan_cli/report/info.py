@@ -331,14 +331,18 @@ class _Mechanisms:
 
 class Kept:
     """Topics kept whole (low-rate ones: /beams is at 1 Hz), for parts that need all of a
-    topic at once; ``plan(p)`` is ``p`` holding them."""
+    topic at once; ``plan(p)`` is ``p`` holding them. ``rows``: per topic, which of a batch's
+    messages to keep (a boolean mask of the batch's Topic), all of them where none is given."""
 
-    def __init__(self, topics: tuple[str, ...]):
+    def __init__(self, topics: tuple[str, ...], rows: dict | None = None):
         self.parts: dict = {t: [] for t in topics}
+        self.rows = rows or {}
 
     def add(self, batch):
         for name, parts in self.parts.items():
             t = batch.get(name)
+            if t is not None and name in self.rows:
+                t = t.take(np.nonzero(self.rows[name](t))[0])
             if t is not None and t.count:
                 parts.append(t)
 
@@ -351,14 +355,18 @@ class Kept:
 
 
 class Summary:
-    """The reduction behind :func:`summary`: ``add`` each batch, then ``result(plan)``."""
+    """The reduction behind :func:`summary`: ``add`` each batch, then ``result(plan)``.
+    ``maps``: the observations whose beams the coverage reads (maps and drifts), when known
+    before reading; then only their observing samples of ``/beams`` are kept (a day of
+    tracks keeps none), else all of them."""
 
-    def __init__(self):
+    def __init__(self, maps: set | None = None):
         self.segments, self.feed, self.cables, self.ab = SegmentTable(), _FeedPeaks(), \
             _Cables(), _AB()
         self.zenith = _Zenith()
         self.mechanisms = _Mechanisms()
-        self.kept = Kept(("/beams",))
+        rows = None if maps is None else {"/beams": lambda t: _observing_in(t, maps)}
+        self.kept = Kept(("/beams",), rows)
 
     def add(self, batch: dict) -> "Summary":
         for part in (self.segments, self.feed, self.cables, self.ab, self.zenith,
@@ -539,12 +547,24 @@ def summary(plan) -> dict:
     return Summary().add(plan.topics).result(plan)
 
 
+def _observing_in(topic, names: set) -> np.ndarray:
+    """Which messages of a ``/beams`` batch are observing samples of one of ``names``."""
+    obs, seg = topic.columns.get("observation"), topic.columns.get("segment")
+    if obs is None or seg is None:
+        return np.zeros(topic.count, dtype=bool)
+    return (seg == "observe") & np.isin(obs, list(names))
+
+
 def summarise(path, progress=None) -> dict:
-    """:func:`summary` of the plan file ``path``, reduced as it is read (bounded memory).
-    ``progress(done_bytes)`` is called now and then."""
-    from ..output.reader import PlanStream
+    """:func:`summary` of the plan file ``path``, reduced as it is read (bounded memory: of
+    ``/beams`` only the maps' and drifts' observing samples are kept, known from the request
+    attachment read first through the file's summary). ``progress(done_bytes)`` is called now
+    and then."""
+    from ..output.reader import PlanStream, read_attachment
     stream = PlanStream(path, progress=progress)
-    acc = Summary()
+    data = read_attachment(path, "request.yaml")
+    acc = Summary(None if data is None else {
+        name for name, o in coverage.observations_of(data).items() if o.mode in coverage.MODES})
     for batch in stream:
         acc.add(batch)
     return acc.result(stream.plan)
