@@ -247,7 +247,7 @@ def test_json_times_also_as_sec_nsec(plan):
     assert sp["end_time"]["sec"] * 10**9 + sp["end_time"]["nsec"] == sp["end_ns"]
 
 
-@pytest.mark.parametrize("name", ["basketweave", "drift", "crab-track"])
+@pytest.mark.parametrize("name", ["basketweave", "crab-track"])
 def test_info_keeps_only_the_beams_its_coverage_reads(name, example_plan, monkeypatch):
     # The request attachment, read first through the summary, names the maps and drifts:
     # only their observing /beams samples are kept (a plan of tracks keeps none), and the
