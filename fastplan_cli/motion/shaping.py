@@ -32,6 +32,7 @@ import numpy as np
 from fastplan_cli._arrays import chebyshev_nodes as unit_chebyshev_nodes
 from fastplan_cli._arrays import unique
 from fastplan_cli.errors import MotionError
+from fastplan_cli.motion import game
 from fastplan_cli.motion.profile import Limits, Profile, State
 
 MERGE_S = 1e-9      # impulse times (and phase boundaries) closer than this are merged
@@ -170,7 +171,6 @@ def tailored(s: np.ndarray, weight: np.ndarray, duration_s: float,
     ``cos(pi / TAILOR_DIRECTIONS)``. Returns the shaper and the weighted maximum it reaches
     on ``s``. Shaped to a profile's own residual (small where its spectrum has zeros) this is
     shorter than a shaper for the band's worst frequency."""
-    from fastplan_cli.motion import game
     n = max(1, math.ceil(duration_s / step_s - 1e-9))
     t = np.linspace(0.0, duration_s, n + 1)
     E = weight[:, None] * np.exp(np.asarray(s)[:, None] * (duration_s - t[None, :]))

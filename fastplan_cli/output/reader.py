@@ -342,11 +342,11 @@ def read_plan(path: Path | str, require=PLAN_TOPICS) -> PlanFile:
     return PlanFile(p.path, p.library, topics, p.metadata, p.attachments, p.schemas, p.counts)
 
 
-def _summary(f, attachments: list | None = None):
-    """(channels by id, chunk indexes, metadata indexes) from the file's summary section; with
-    ``attachments``, the attachment indexes (name, offset, length) are appended to it."""
+def _summary(f):
+    """(size, channels by id, chunk indexes, metadata indexes, attachment indexes) from the
+    file's summary section; an index is (name, offset, length)."""
     size = R.file_size(f)
-    channels, chunks, metas = {}, [], []
+    channels, chunks, metas, attachments = {}, [], [], []
     for op, body in R.summary_records(f, size):
         if op == R.CHANNEL:
             ch = R.channel_record(body)
@@ -357,11 +357,11 @@ def _summary(f, attachments: list | None = None):
             c = R.Body(body)
             offset, length = c.u("<QQ")
             metas.append((c.string(), offset, length))
-        elif op == R.ATTACHMENT_INDEX and attachments is not None:
+        elif op == R.ATTACHMENT_INDEX:
             c = R.Body(body)
             offset, length, _log, _create, _size = c.u("<QQQQQ")
             attachments.append((c.string(), offset, length))
-    return size, channels, chunks, metas
+    return size, channels, chunks, metas, attachments
 
 
 def read_attachment(path: Path | str, name: str) -> bytes | None:
@@ -370,8 +370,7 @@ def read_attachment(path: Path | str, name: str) -> bytes | None:
     no such attachment."""
     try:
         with R.open_regular(path) as f:
-            index: list = []
-            size = _summary(f, index)[0]
+            size, _, _, _, index = _summary(f)
             for got, offset, length in index:
                 if got == name:
                     body = R.read_record_at(f, size, offset, length, R.ATTACHMENT)
@@ -386,7 +385,7 @@ def read_metadata(path: Path | str) -> dict | None:
     messages; None if the file is missing, unreadable or has no such record."""
     try:
         with R.open_regular(path) as f:
-            size, _, _, metas = _summary(f)
+            size, _, _, metas, _ = _summary(f)
             for name, offset, length in metas:
                 if name == "fastplan":
                     body = R.read_record_at(f, size, offset, length, R.METADATA)
@@ -401,7 +400,7 @@ def _last_messages(path, topics) -> dict:
     last, through the summary's chunk index, else by reading the whole file."""
     last: dict = {}
     with R.open_regular(path) as f:
-        size, channels, chunks, _ = _summary(f)
+        size, channels, chunks, _, _ = _summary(f)
         if chunks and channels:
             end = max(c.end_ns for c in chunks)
             for c in sorted(chunks, key=lambda c: c.offset):

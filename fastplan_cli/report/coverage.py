@@ -37,6 +37,12 @@ def requested_observations(plan) -> dict:
     return observations_of(plan.attachments.get("request.yaml"))
 
 
+def mapped(data: bytes | None) -> set:
+    """The observations whose beams :func:`summary` reads (maps and drifts), from a
+    ``request.yaml`` attachment's bytes."""
+    return {name for name, o in observations_of(data).items() if o.mode in MODES}
+
+
 def observations_of(data: bytes | None) -> dict:
     """:func:`requested_observations` of a ``request.yaml`` attachment's bytes."""
     from ..errors import FastplanError

@@ -331,18 +331,18 @@ class _Mechanisms:
 
 class Kept:
     """Topics kept whole (low-rate ones: /beams is at 1 Hz), for parts that need all of a
-    topic at once; ``plan(p)`` is ``p`` holding them. ``rows``: per topic, which of a batch's
-    messages to keep (a boolean mask of the batch's Topic), all of them where none is given."""
+    topic at once; ``plan(p)`` is ``p`` holding them. ``rows(topic)``: which of a batch's
+    messages to keep (a boolean mask), all of them without it."""
 
-    def __init__(self, topics: tuple[str, ...], rows: dict | None = None):
+    def __init__(self, topics: tuple[str, ...], rows=None):
         self.parts: dict = {t: [] for t in topics}
-        self.rows = rows or {}
+        self.rows = rows
 
     def add(self, batch):
         for name, parts in self.parts.items():
             t = batch.get(name)
-            if t is not None and name in self.rows:
-                t = t.take(np.nonzero(self.rows[name](t))[0])
+            if t is not None and self.rows is not None:
+                t = t.take(np.nonzero(self.rows(t))[0])
             if t is not None and t.count:
                 parts.append(t)
 
@@ -365,8 +365,8 @@ class Summary:
             _Cables(), _AB()
         self.zenith = _Zenith()
         self.mechanisms = _Mechanisms()
-        rows = None if maps is None else {"/beams": lambda t: _observing_in(t, maps)}
-        self.kept = Kept(("/beams",), rows)
+        self.kept = Kept(("/beams",), None if maps is None else
+                         lambda t: _observing_in(t, maps))
 
     def add(self, batch: dict) -> "Summary":
         for part in (self.segments, self.feed, self.cables, self.ab, self.zenith,
@@ -563,8 +563,7 @@ def summarise(path, progress=None) -> dict:
     from ..output.reader import PlanStream, read_attachment
     stream = PlanStream(path, progress=progress)
     data = read_attachment(path, "request.yaml")
-    acc = Summary(None if data is None else {
-        name for name, o in coverage.observations_of(data).items() if o.mode in coverage.MODES})
+    acc = Summary(None if data is None else coverage.mapped(data))
     for batch in stream:
         acc.add(batch)
     return acc.result(stream.plan)
